@@ -1,0 +1,474 @@
+"""Compiled kernels of the plant's hot path (numba, cached on disk).
+
+The equations are those of MODEL.md 2 and 2.1, written once more in loops so
+that one call does the kinematics of the chain, the hydrodynamic sums, the
+Cholesky solve and the motor equations. ``uvms_pin.hydro.reference_terms`` is
+the same model written with Pinocchio's kinematics; the tests check the two
+against each other to 1e-9, and the rigid-body part against ``pin.aba``.
+
+Conventions: Pinocchio's. Twists and wrenches are ``[linear; angular]`` in the
+joint frame ("LOCAL"). A joint is revolute (kind 0) or prismatic (kind 1)
+about/along a unit axis in its own frame, placed at ``(R0, p0)`` in its parent's
+frame (the URDF joint origin).
+
+Packed constants
+----------------
+``IC`` (int64): ``[n, nb, N, flags, kind[0:n], body_joint[0:nb]]`` with flags
+bits 1 buoyancy, 2 added mass, 4 drag, 8 motors, 16 current-per-point,
+32 uniform current.
+``F`` (float64): ``[rho, gx, gy, gz, axis (3n), R0 (9n), p0 (3n), center (3nb),
+axis_b (3nb), prm (8nb: L, D, V, Cdn, Cdt, dn, dt, ds), A (36nb), Le (n),
+Re (n), Ke (n), Kme (n), u_max (n), i_max (n)]``.
+``uc`` (nb, N + 1, 3): current velocity in world axes at each strip (and the
+body centre, last row) when flag 16 is set; ``uc[0, 0]`` is the uniform
+current when flag 32 is set.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+FLAG_BUOYANCY = 1
+FLAG_ADDED_MASS = 2
+FLAG_DRAG = 4
+FLAG_MOTORS = 8
+FLAG_CURRENT_FIELD = 16
+FLAG_CURRENT_UNIFORM = 32
+
+STATUS_OK = 0
+STATUS_BAD_STATE = 1
+STATUS_NOT_PD = 2
+STATUS_BAD_RESULT = 3
+STATUS_BAD_INPUT = 4
+
+
+@njit(cache=True, inline="always")
+def _layout(n, nb):
+    o_axis = 4
+    o_R0 = o_axis + 3 * n
+    o_p0 = o_R0 + 9 * n
+    o_c = o_p0 + 3 * n
+    o_e = o_c + 3 * nb
+    o_prm = o_e + 3 * nb
+    o_A = o_prm + 8 * nb
+    o_mot = o_A + 36 * nb
+    return o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot
+
+
+def pack(rho, gravity, kind, axis, R0, p0, center, axis_b, prm, A, Le, Re, Ke, Kme, u_max, i_max):
+    """Concatenate the constants into the float layout above (Python side, once)."""
+    parts = [np.array([rho, *gravity], float), axis.ravel(), R0.ravel(), p0.ravel(), center.ravel(),
+             axis_b.ravel(), prm.ravel(), A.ravel(), Le, Re, Ke, Kme, u_max, i_max]
+    return np.ascontiguousarray(np.concatenate([np.asarray(p, float).ravel() for p in parts]))
+
+
+# ----------------------------------------------------------------------------- small algebra
+@njit(cache=True, inline="always")
+def _rot(a0, a1, a2, th, R):
+    """Rodrigues: R = rotation of angle th about unit axis a."""
+    c = math.cos(th)
+    s = math.sin(th)
+    C = 1.0 - c
+    R[0, 0] = c + a0 * a0 * C
+    R[0, 1] = a0 * a1 * C - a2 * s
+    R[0, 2] = a0 * a2 * C + a1 * s
+    R[1, 0] = a1 * a0 * C + a2 * s
+    R[1, 1] = c + a1 * a1 * C
+    R[1, 2] = a1 * a2 * C - a0 * s
+    R[2, 0] = a2 * a0 * C - a1 * s
+    R[2, 1] = a2 * a1 * C + a0 * s
+    R[2, 2] = c + a2 * a2 * C
+
+
+@njit(cache=True, inline="always")
+def _act_inv(R, p, m, out):
+    """Motion ``m = (nu, w)`` of the parent frame seen in the child frame placed at (R, p).
+
+    ``w' = R^T w``, ``nu' = R^T (nu + w x p)`` (Pinocchio's ``SE3.actInv`` on a Motion).
+    """
+    w0, w1, w2 = m[3], m[4], m[5]
+    n0 = m[0] + w1 * p[2] - w2 * p[1]
+    n1 = m[1] + w2 * p[0] - w0 * p[2]
+    n2 = m[2] + w0 * p[1] - w1 * p[0]
+    for i in range(3):
+        out[i] = R[0, i] * n0 + R[1, i] * n1 + R[2, i] * n2
+        out[3 + i] = R[0, i] * w0 + R[1, i] * w1 + R[2, i] * w2
+
+
+@njit(cache=True)
+def kinematics(q, v, kind, axis, R0, p0):
+    """Forward kinematics of a serial chain with local twists, bias accelerations and Jacobians.
+
+    Returns
+    -------
+    oR : (n, 3, 3) joint-frame rotations in the base frame
+    op : (n, 3) joint-frame origins in the base frame
+    J : (n, 6, n) LOCAL joint Jacobians (``v_k = J[k] @ v``)
+    V : (n, 6) LOCAL twists
+    Ab : (n, 6) LOCAL spatial bias accelerations ``dJ[k]/dt @ v`` (q'' = 0)
+    """
+    n = q.shape[0]
+    oR = np.empty((n, 3, 3))
+    op = np.empty((n, 3))
+    J = np.zeros((n, 6, n))
+    V = np.zeros((n, 6))
+    Ab = np.zeros((n, 6))
+    Rj = np.empty((3, 3))
+    Rrel = np.empty((3, 3))
+    prel = np.empty(3)
+    tmp = np.empty(6)
+    for k in range(n):
+        a0, a1, a2 = axis[k, 0], axis[k, 1], axis[k, 2]
+        if kind[k] == 0:
+            _rot(a0, a1, a2, q[k], Rj)
+            for i in range(3):
+                for j in range(3):
+                    Rrel[i, j] = R0[k, i, 0] * Rj[0, j] + R0[k, i, 1] * Rj[1, j] + R0[k, i, 2] * Rj[2, j]
+                prel[i] = p0[k, i]
+        else:
+            for i in range(3):
+                for j in range(3):
+                    Rrel[i, j] = R0[k, i, j]
+                prel[i] = p0[k, i] + (R0[k, i, 0] * a0 + R0[k, i, 1] * a1 + R0[k, i, 2] * a2) * q[k]
+        if k == 0:
+            for i in range(3):
+                for j in range(3):
+                    oR[0, i, j] = Rrel[i, j]
+                op[0, i] = prel[i]
+        else:
+            for i in range(3):
+                for j in range(3):
+                    oR[k, i, j] = (oR[k - 1, i, 0] * Rrel[0, j] + oR[k - 1, i, 1] * Rrel[1, j]
+                                   + oR[k - 1, i, 2] * Rrel[2, j])
+                op[k, i] = op[k - 1, i] + (oR[k - 1, i, 0] * prel[0] + oR[k - 1, i, 1] * prel[1]
+                                           + oR[k - 1, i, 2] * prel[2])
+            for c in range(k):
+                _act_inv(Rrel, prel, J[k - 1, :, c], tmp)
+                for i in range(6):
+                    J[k, i, c] = tmp[i]
+            _act_inv(Rrel, prel, V[k - 1], tmp)
+            for i in range(6):
+                V[k, i] = tmp[i]
+            _act_inv(Rrel, prel, Ab[k - 1], tmp)
+            for i in range(6):
+                Ab[k, i] = tmp[i]
+        # motion subspace S_k and joint velocity vJ = S_k v_k
+        vJ0 = vJ1 = vJ2 = vJ3 = vJ4 = vJ5 = 0.0
+        if kind[k] == 0:
+            J[k, 3, k] = a0
+            J[k, 4, k] = a1
+            J[k, 5, k] = a2
+            vJ3, vJ4, vJ5 = a0 * v[k], a1 * v[k], a2 * v[k]
+        else:
+            J[k, 0, k] = a0
+            J[k, 1, k] = a1
+            J[k, 2, k] = a2
+            vJ0, vJ1, vJ2 = a0 * v[k], a1 * v[k], a2 * v[k]
+        V[k, 0] += vJ0
+        V[k, 1] += vJ1
+        V[k, 2] += vJ2
+        V[k, 3] += vJ3
+        V[k, 4] += vJ4
+        V[k, 5] += vJ5
+        # a_k += v_k x vJ  (motion cross product: [w x nu2 + nu x w2 ; w x w2])
+        nu0, nu1, nu2, w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
+        Ab[k, 0] += w1 * vJ2 - w2 * vJ1 + nu1 * vJ5 - nu2 * vJ4
+        Ab[k, 1] += w2 * vJ0 - w0 * vJ2 + nu2 * vJ3 - nu0 * vJ5
+        Ab[k, 2] += w0 * vJ1 - w1 * vJ0 + nu0 * vJ4 - nu1 * vJ3
+        Ab[k, 3] += w1 * vJ5 - w2 * vJ4
+        Ab[k, 4] += w2 * vJ3 - w0 * vJ5
+        Ab[k, 5] += w0 * vJ4 - w1 * vJ3
+    return oR, op, J, V, Ab
+
+
+@njit(cache=True)
+def _unpack_kin(F, IC):
+    n = IC[0]
+    nb = IC[1]
+    o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
+    kind = IC[4:4 + n]
+    axis = F[o_axis:o_R0].reshape((n, 3))
+    R0 = F[o_R0:o_p0].reshape((n, 3, 3))
+    p0 = F[o_p0:o_c].reshape((n, 3))
+    return kind, axis, R0, p0
+
+
+@njit(cache=True)
+def strip_points_world(q, F, IC):
+    """World positions (nb, N + 1, 3) of every strip midpoint and (last row) every body centre."""
+    n, nb, N = IC[0], IC[1], IC[2]
+    o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
+    kind, axis, R0, p0 = _unpack_kin(F, IC)
+    oR, op, J, V, Ab = kinematics(q, np.zeros(n), kind, axis, R0, p0)
+    bj = IC[4 + n:4 + n + nb]
+    out = np.empty((nb, N + 1, 3))
+    for b in range(nb):
+        k = bj[b]
+        L = F[o_prm + 8 * b]
+        for s in range(N + 1):
+            sk = (-0.5 * L + (s + 0.5) * L / N) if s < N else 0.0
+            for i in range(3):
+                pl = F[o_c + 3 * b + i] + sk * F[o_e + 3 * b + i]
+                out[b, s, i] = pl
+            x0, x1, x2 = out[b, s, 0], out[b, s, 1], out[b, s, 2]
+            for i in range(3):
+                out[b, s, i] = op[k, i] + oR[k, i, 0] * x0 + oR[k, i, 1] * x1 + oR[k, i, 2] * x2
+    return out
+
+
+@njit(cache=True)
+def hydro_terms(q, v, F, IC, uc):
+    """``M_A (n, n), h_A (n,), tau_D (n,), G_B (n,)`` and drag wrenches (nb, 6) (MODEL.md 2.1)."""
+    n, nb, N, flags = IC[0], IC[1], IC[2], IC[3]
+    o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
+    kind, axis, R0, p0 = _unpack_kin(F, IC)
+    bj = IC[4 + n:4 + n + nb]
+    rho = F[0]
+    g0, g1, g2 = F[1], F[2], F[3]
+    oR, op, J, V, Ab = kinematics(q, v, kind, axis, R0, p0)
+    MA = np.zeros((n, n))
+    hA = np.zeros(n)
+    tD = np.zeros(n)
+    GB = np.zeros(n)
+    wD = np.zeros((nb, 6))
+    per_point = (flags & FLAG_CURRENT_FIELD) != 0
+    uniform = (flags & FLAG_CURRENT_UNIFORM) != 0
+    AJ = np.empty((6, n))
+    vr = np.empty(6)
+    f6 = np.empty(6)
+    ucl = np.zeros(3)
+    for b in range(nb):
+        k = bj[b]
+        L = F[o_prm + 8 * b]
+        D = F[o_prm + 8 * b + 1]
+        Vol = F[o_prm + 8 * b + 2]
+        Cdn = F[o_prm + 8 * b + 3]
+        Cdt = F[o_prm + 8 * b + 4]
+        dn = F[o_prm + 8 * b + 5]
+        dt = F[o_prm + 8 * b + 6]
+        ds = F[o_prm + 8 * b + 7]
+        c0, c1, c2 = F[o_c + 3 * b], F[o_c + 3 * b + 1], F[o_c + 3 * b + 2]
+        e0, e1, e2 = F[o_e + 3 * b], F[o_e + 3 * b + 1], F[o_e + 3 * b + 2]
+        nu0, nu1, nu2, w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
+        for i in range(6):
+            f6[i] = 0.0
+        # ---- added mass: M_A += J^T A J ; h_A += J^T (A a + v_r x* (A v_r))
+        if flags & FLAG_ADDED_MASS:
+            A = F[o_A + 36 * b:o_A + 36 * (b + 1)].reshape((6, 6))
+            if per_point:
+                for i in range(3):
+                    ucl[i] = oR[k, 0, i] * uc[b, N, 0] + oR[k, 1, i] * uc[b, N, 1] + oR[k, 2, i] * uc[b, N, 2]
+            elif uniform:
+                for i in range(3):
+                    ucl[i] = oR[k, 0, i] * uc[0, 0, 0] + oR[k, 1, i] * uc[0, 0, 1] + oR[k, 2, i] * uc[0, 0, 2]
+            for i in range(3):
+                vr[i] = V[k, i] - ucl[i]
+                vr[3 + i] = V[k, 3 + i]
+            for i in range(6):
+                for c in range(n):
+                    s = 0.0
+                    for j in range(6):
+                        s += A[i, j] * J[k, j, c]
+                    AJ[i, c] = s
+            for r in range(n):
+                for c in range(n):
+                    s = 0.0
+                    for i in range(6):
+                        s += J[k, i, r] * AJ[i, c]
+                    MA[r, c] += s
+            # m = A v_r ; h = A a + v_r x* m
+            m0 = m1 = m2 = m3 = m4 = m5 = 0.0
+            h = np.zeros(6)
+            for i in range(6):
+                sa = 0.0
+                sv = 0.0
+                for j in range(6):
+                    sa += A[i, j] * Ab[k, j]
+                    sv += A[i, j] * vr[j]
+                h[i] = sa
+                if i == 0:
+                    m0 = sv
+                elif i == 1:
+                    m1 = sv
+                elif i == 2:
+                    m2 = sv
+                elif i == 3:
+                    m3 = sv
+                elif i == 4:
+                    m4 = sv
+                else:
+                    m5 = sv
+            r0, r1, r2, rw0, rw1, rw2 = vr[0], vr[1], vr[2], vr[3], vr[4], vr[5]
+            h[0] += rw1 * m2 - rw2 * m1
+            h[1] += rw2 * m0 - rw0 * m2
+            h[2] += rw0 * m1 - rw1 * m0
+            h[3] += rw1 * m5 - rw2 * m4 + r1 * m2 - r2 * m1
+            h[4] += rw2 * m3 - rw0 * m5 + r2 * m0 - r0 * m2
+            h[5] += rw0 * m4 - rw1 * m3 + r0 * m1 - r1 * m0
+            for r in range(n):
+                s = 0.0
+                for i in range(6):
+                    s += J[k, i, r] * h[i]
+                hA[r] += s
+        # ---- buoyancy: f = R^T (-rho V g) at c
+        if flags & FLAG_BUOYANCY:
+            fb0 = -rho * Vol * (oR[k, 0, 0] * g0 + oR[k, 1, 0] * g1 + oR[k, 2, 0] * g2)
+            fb1 = -rho * Vol * (oR[k, 0, 1] * g0 + oR[k, 1, 1] * g1 + oR[k, 2, 1] * g2)
+            fb2 = -rho * Vol * (oR[k, 0, 2] * g0 + oR[k, 1, 2] * g1 + oR[k, 2, 2] * g2)
+            wb = (fb0, fb1, fb2, c1 * fb2 - c2 * fb1, c2 * fb0 - c0 * fb2, c0 * fb1 - c1 * fb0)
+            for r in range(n):
+                s = 0.0
+                for i in range(6):
+                    s += J[k, i, r] * wb[i]
+                GB[r] += s
+        # ---- strip drag on the velocity relative to the current
+        if flags & FLAG_DRAG:
+            kn = 0.5 * rho * Cdn * D
+            kt = 0.5 * rho * Cdt * math.pi * D
+            if uniform and not per_point:
+                for i in range(3):
+                    ucl[i] = oR[k, 0, i] * uc[0, 0, 0] + oR[k, 1, i] * uc[0, 0, 1] + oR[k, 2, i] * uc[0, 0, 2]
+            elif not per_point:
+                ucl[0] = 0.0
+                ucl[1] = 0.0
+                ucl[2] = 0.0
+            for sidx in range(N):
+                sk = -0.5 * L + (sidx + 0.5) * ds
+                p0_ = c0 + sk * e0
+                p1_ = c1 + sk * e1
+                p2_ = c2 + sk * e2
+                if per_point:
+                    for i in range(3):
+                        ucl[i] = (oR[k, 0, i] * uc[b, sidx, 0] + oR[k, 1, i] * uc[b, sidx, 1]
+                                  + oR[k, 2, i] * uc[b, sidx, 2])
+                u0 = nu0 + w1 * p2_ - w2 * p1_ - ucl[0]
+                u1 = nu1 + w2 * p0_ - w0 * p2_ - ucl[1]
+                u2 = nu2 + w0 * p1_ - w1 * p0_ - ucl[2]
+                ue = u0 * e0 + u1 * e1 + u2 * e2
+                t0, t1, t2 = ue * e0, ue * e1, ue * e2
+                n0, n1, n2 = u0 - t0, u1 - t1, u2 - t2
+                un = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+                ut = abs(ue)
+                an = -ds * (kn * un + dn)
+                at = -ds * (kt * ut + dt)
+                fx = an * n0 + at * t0
+                fy = an * n1 + at * t1
+                fz = an * n2 + at * t2
+                f6[0] += fx
+                f6[1] += fy
+                f6[2] += fz
+                f6[3] += p1_ * fz - p2_ * fy
+                f6[4] += p2_ * fx - p0_ * fz
+                f6[5] += p0_ * fy - p1_ * fx
+            for i in range(6):
+                wD[b, i] = f6[i]
+            for r in range(n):
+                s = 0.0
+                for i in range(6):
+                    s += J[k, i, r] * f6[i]
+                tD[r] += s
+    for r in range(n):
+        for c in range(r):
+            m = 0.5 * (MA[r, c] + MA[c, r])
+            MA[r, c] = m
+            MA[c, r] = m
+    return MA, hA, tD, GB, wD
+
+
+@njit(cache=True, inline="always")
+def _cholesky_solve(Mt, rhs, out):
+    """Solve ``Mt x = rhs`` in place by Cholesky (Mt symmetric); False if not positive definite."""
+    n = rhs.shape[0]
+    Lc = np.zeros((n, n))
+    for j in range(n):
+        s = Mt[j, j]
+        for k in range(j):
+            s -= Lc[j, k] * Lc[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        Lc[j, j] = d
+        for i in range(j + 1, n):
+            s = Mt[i, j]
+            for k in range(j):
+                s -= Lc[i, k] * Lc[j, k]
+            Lc[i, j] = s / d
+    for i in range(n):
+        s = rhs[i]
+        for k in range(i):
+            s -= Lc[i, k] * out[k]
+        out[i] = s / Lc[i, i]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for k in range(i + 1, n):
+            s -= Lc[k, i] * out[k]
+        out[i] = s / Lc[i, i]
+    return True
+
+
+@njit(cache=True)
+def xdot(x, u, Mu, nle, delta, F, IC, uc):
+    """State derivative of the plant (MODEL.md 2) and a status code.
+
+    ``Mu`` is CRBA's output (upper triangle is read), ``nle = C v + G``.
+    With the motor flag, ``x = (q, v, I)`` and ``u`` is the voltage; without
+    it, ``x = (q, v)`` and ``u`` is the joint torque.
+    """
+    n, nb, flags = IC[0], IC[1], IC[3]
+    motors = (flags & FLAG_MOTORS) != 0
+    nx = x.shape[0]
+    out = np.empty(nx)
+    for i in range(nx):
+        if not math.isfinite(x[i]):
+            out[:] = np.nan
+            return out, STATUS_BAD_STATE
+    for i in range(n):
+        if not (math.isfinite(u[i]) and math.isfinite(delta[i])):
+            out[:] = np.nan
+            return out, STATUS_BAD_INPUT
+    Mt = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            Mt[i, j] = Mu[i, j]
+            Mt[j, i] = Mu[i, j]
+    rhs = np.empty(n)
+    o_mot = _layout(n, nb)[7]
+    for i in range(n):
+        rhs[i] = -nle[i] - delta[i]
+        if motors:
+            rhs[i] += F[o_mot + 3 * n + i] * x[2 * n + i]          # tau = K_me I
+        else:
+            rhs[i] += u[i]
+    if nb > 0 and (flags & (FLAG_BUOYANCY | FLAG_ADDED_MASS | FLAG_DRAG)) != 0:
+        MA, hA, tD, GB, wD = hydro_terms(x[:n], x[n:2 * n], F, IC, uc)
+        for i in range(n):
+            rhs[i] += GB[i] + tD[i] - hA[i]
+            for j in range(n):
+                Mt[i, j] += MA[i, j]
+    qdd = np.empty(n)
+    if not _cholesky_solve(Mt, rhs, qdd):
+        out[:] = np.nan
+        return out, STATUS_NOT_PD
+    for i in range(n):
+        out[i] = x[n + i]
+        out[n + i] = qdd[i]
+    if motors:
+        for i in range(n):
+            Le = F[o_mot + i]
+            Re = F[o_mot + n + i]
+            Ke = F[o_mot + 2 * n + i]
+            umax = F[o_mot + 4 * n + i]
+            imax = F[o_mot + 5 * n + i]
+            ui = min(max(u[i], -umax), umax)
+            Ii = x[2 * n + i]
+            dI = (ui - Re * Ii - Ke * x[n + i]) / Le               # L dI/dt + R I + K_e v = u
+            if abs(Ii) >= imax and dI * Ii > 0.0:
+                dI = 0.0
+            out[2 * n + i] = dI
+    for i in range(nx):
+        if not math.isfinite(out[i]):
+            return out, STATUS_BAD_RESULT
+    return out, STATUS_OK

@@ -1,0 +1,609 @@
+"""Disturbance profiles ``Delta(t)`` (MODEL.md section 3).
+
+A profile is a small frozen dataclass, called as ``profile(t)`` to give the
+generalized force ``Delta(t)`` (n,) on the joints (N m for revolute joints). It
+enters the plant equation of MODEL.md section 2 with a plus sign on the left,
+
+    (M + M_A) q'' + C q' + h_A + G - G_B - tau_D + Delta(t) = tau,
+
+so a positive ``Delta`` opposes a positive motor torque.
+
+Profiles: :class:`Pulse`, :class:`Step`, :class:`HalfSine`, :class:`Sinusoid`
+(waves), :class:`BandLimitedNoise` (seeded), :class:`Zero`, and :class:`Sum`
+(also written ``a + b``). Every profile acts on the joints listed in ``joints``
+(0-based) of an ``n``-joint arm; its magnitude is a scalar (same on every
+selected joint) or one value per selected joint.
+
+``paper_disturbance()`` is the paper's default: 200 on joint 1 during
+``[1.7, 1.8)`` s.
+
+Window boundaries are resolved to :data:`TIME_TOL` (1 ns): a time within 1 ns of
+a boundary counts as being on it, so that a sampled grid ``t_k = k dt`` switches
+a pulse on and off at the intended steps despite floating-point rounding of
+``k dt`` and ``start + duration``.
+
+``to_dict()`` and :func:`disturbance_from_dict` convert to and from plain dicts
+(for TOML/JSON scenario files); ``breakpoints()`` lists the times where a
+profile or its first derivative jumps, so that an integrator can step onto them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, dataclass, field, fields
+from functools import cached_property
+from typing import Mapping
+
+import numpy as np
+
+from .errors import ParameterError, StateError
+
+__all__ = [
+    "TIME_TOL",
+    "Pulse",
+    "Step",
+    "HalfSine",
+    "Sinusoid",
+    "BandLimitedNoise",
+    "Zero",
+    "Sum",
+    "paper_disturbance",
+    "disturbance_from_dict",
+]
+
+#: Times within this distance of a window boundary count as on it (s).
+TIME_TOL = 1e-9
+
+
+# -- validation helpers --------------------------------------------------------
+
+def _finite(cls: str, name: str, value, *, lo: float | None = None, strict: bool = False,
+            fix: str = "") -> float:
+    """``value`` as a finite float (optionally ``>= lo`` or ``> lo``), else ParameterError."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{cls}.{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ParameterError(f"{cls}.{name} must be finite, got {value!r}; give a finite number")
+    if lo is not None and (x <= lo if strict else x < lo):
+        rel = ">" if strict else ">="
+        raise ParameterError(f"{cls}.{name} must be {rel} {lo:g}, got {value!r}" + (f"; {fix}" if fix else ""))
+    return x
+
+
+def _joints(cls: str, joints, n) -> tuple:
+    """Validate ``n`` and ``joints``; return the joints as a tuple of ints."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError(f"{cls}.n must be a positive integer (the number of joints), got {n!r}")
+    if isinstance(joints, (int, np.integer)) and not isinstance(joints, bool):
+        joints = (joints,)
+    try:
+        js = tuple(joints)
+    except TypeError:
+        raise ParameterError(f"{cls}.joints must be a sequence of joint indices, got {joints!r}") from None
+    if not js:
+        raise ParameterError(f"{cls}.joints is empty; list at least one 0-based joint index "
+                             "(use Zero(n) for no disturbance)")
+    out = []
+    for j in js:
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)):
+            raise ParameterError(f"{cls}.joints must hold integers, got {j!r} in {joints!r}")
+        if not 0 <= j < n:
+            raise ParameterError(f"{cls}.joints: index {j} is out of range for n={n} joints; "
+                                 f"use 0-based indices 0..{n - 1}")
+        out.append(int(j))
+    if len(set(out)) != len(out):
+        raise ParameterError(f"{cls}.joints has repeated indices {tuple(out)}; list each joint once")
+    return tuple(out)
+
+
+def _per_joint(cls: str, name: str, value, k: int, *, lo: float | None = None):
+    """A scalar, or a tuple of ``k`` floats (one per selected joint), all finite."""
+    if np.ndim(value) == 0:
+        return _finite(cls, name, value, lo=lo)
+    vals = tuple(np.asarray(value, dtype=object).ravel().tolist())
+    if np.ndim(value) != 1 or len(vals) != k:
+        raise ParameterError(f"{cls}.{name} must be a scalar or have one value per selected joint "
+                             f"({k}), got {value!r}")
+    return tuple(_finite(cls, f"{name}[{i}]", v, lo=lo) for i, v in enumerate(vals))
+
+
+def _set(obj, name, value) -> None:
+    object.__setattr__(obj, name, value)
+
+
+def _times(t) -> np.ndarray:
+    """Times as a 1-D float array, or StateError."""
+    ts = np.asarray(t, dtype=float)
+    if ts.ndim != 1:
+        raise StateError(f"times must be a 1-D array (N,), got shape {ts.shape}")
+    if not np.all(np.isfinite(ts)):
+        raise StateError("times have non-finite entries")
+    return ts
+
+
+def _plain(v):
+    """Tuples to lists, recursively, for to_dict()."""
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+# -- the common interface --------------------------------------------------------
+
+class _Profile:
+    """Behaviour shared by every profile: evaluation, sums, dict conversion."""
+
+    #: name used in ``to_dict()["type"]``
+    kind = ""
+
+    def __call__(self, t) -> np.ndarray:
+        """``Delta(t)`` (n,) at one time ``t`` (s)."""
+        t = float(t)
+        if not math.isfinite(t):
+            raise StateError(f"t must be finite, got {t}")
+        return self.sample_many(np.array([t]))[0]
+
+    def sample_many(self, ts) -> np.ndarray:
+        """``Delta`` at many times: ``ts`` (N,) s -> (N, n)."""
+        ts = _times(ts)
+        out = np.zeros((ts.shape[0], self.n))
+        out[:, list(self.joints)] = self._selected(ts)
+        return out
+
+    def _selected(self, ts: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        """Values on the selected joints, (N, len(joints))."""
+        raise NotImplementedError
+
+    def _weights(self) -> np.ndarray:
+        """The magnitude broadcast over the selected joints, (len(joints),)."""
+        return np.broadcast_to(np.asarray(self.magnitude, dtype=float), (len(self.joints),))
+
+    def breakpoints(self) -> tuple:
+        """Times (s) where the profile or its first derivative jumps, sorted."""
+        return ()
+
+    def to_dict(self) -> dict:
+        """Plain-dict form (lists, floats, ints, str); :func:`disturbance_from_dict` inverts it."""
+        d = {"type": self.kind}
+        for f in fields(self):
+            d[f.name] = _plain(getattr(self, f.name))
+        return d
+
+    def __add__(self, other):
+        if isinstance(other, (int, float)) and other == 0:
+            return self
+        if not isinstance(other, _Profile):
+            return NotImplemented
+        return Sum(_terms(self) + _terms(other))
+
+    def __radd__(self, other):
+        # sum([a, b]) starts from 0
+        if isinstance(other, (int, float)) and other == 0:
+            return self
+        return NotImplemented
+
+
+def _terms(p) -> tuple:
+    return p.terms if isinstance(p, Sum) else (p,)
+
+
+def _window(ts: np.ndarray, start: float, stop: float) -> np.ndarray:
+    """Boolean mask of ``start <= t < stop``, boundaries resolved to TIME_TOL."""
+    return (ts >= start - TIME_TOL) & (ts < stop - TIME_TOL)
+
+
+# -- profiles ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Pulse(_Profile):
+    """A rectangular pulse: ``magnitude`` on ``[start, start + duration)``, zero elsewhere.
+
+    Attributes
+    ----------
+    magnitude : float or tuple of float
+        Generalized force (N m), scalar or one per selected joint.
+    start : float
+        Switch-on time (s).
+    duration : float
+        Length of the pulse (s), ``>= 0``.
+    joints : tuple of int
+        0-based joint indices the pulse acts on.
+    n : int
+        Number of joints of the arm (length of ``Delta``).
+    """
+
+    magnitude: float | tuple
+    start: float
+    duration: float
+    joints: tuple = (0,)
+    n: int = 3
+
+    kind = "pulse"
+
+    def __post_init__(self):
+        c = type(self).__name__
+        _set(self, "joints", _joints(c, self.joints, self.n))
+        _set(self, "n", int(self.n))
+        _set(self, "magnitude", _per_joint(c, "magnitude", self.magnitude, len(self.joints)))
+        _set(self, "start", _finite(c, "start", self.start))
+        _set(self, "duration", _finite(c, "duration", self.duration, lo=0.0,
+                                       fix="give the pulse length in seconds"))
+
+    @property
+    def stop(self) -> float:
+        """End of the pulse ``start + duration`` (s), excluded."""
+        return self.start + self.duration
+
+    def _selected(self, ts):
+        on = _window(ts, self.start, self.stop)
+        return on[:, None] * self._weights()[None, :]
+
+    def breakpoints(self) -> tuple:
+        return (self.start, self.stop) if self.duration > 0 else ()
+
+
+@dataclass(frozen=True)
+class Step(_Profile):
+    """A step: zero before ``start``, ``magnitude`` from ``start`` on.
+
+    Attributes
+    ----------
+    magnitude : float or tuple of float
+        Generalized force (N m), scalar or one per selected joint.
+    start : float
+        Switch-on time (s).
+    joints : tuple of int
+        0-based joint indices.
+    n : int
+        Number of joints.
+    """
+
+    magnitude: float | tuple
+    start: float = 0.0
+    joints: tuple = (0,)
+    n: int = 3
+
+    kind = "step"
+
+    def __post_init__(self):
+        c = type(self).__name__
+        _set(self, "joints", _joints(c, self.joints, self.n))
+        _set(self, "n", int(self.n))
+        _set(self, "magnitude", _per_joint(c, "magnitude", self.magnitude, len(self.joints)))
+        _set(self, "start", _finite(c, "start", self.start))
+
+    def _selected(self, ts):
+        on = ts >= self.start - TIME_TOL
+        return on[:, None] * self._weights()[None, :]
+
+    def breakpoints(self) -> tuple:
+        return (self.start,)
+
+
+@dataclass(frozen=True)
+class HalfSine(_Profile):
+    """A half-sine bump: ``magnitude sin(pi (t - start) / duration)`` on ``[start, start + duration)``.
+
+    Continuous, with kinks at both ends (the impulse of a wave slap or a push).
+    Its impulse is ``2 magnitude duration / pi``.
+
+    Attributes
+    ----------
+    magnitude : float or tuple of float
+        Peak generalized force (N m), scalar or one per selected joint.
+    start : float
+        Start (s).
+    duration : float
+        Length (s), ``> 0``.
+    joints : tuple of int
+        0-based joint indices.
+    n : int
+        Number of joints.
+    """
+
+    magnitude: float | tuple
+    start: float
+    duration: float
+    joints: tuple = (0,)
+    n: int = 3
+
+    kind = "half_sine"
+
+    def __post_init__(self):
+        c = type(self).__name__
+        _set(self, "joints", _joints(c, self.joints, self.n))
+        _set(self, "n", int(self.n))
+        _set(self, "magnitude", _per_joint(c, "magnitude", self.magnitude, len(self.joints)))
+        _set(self, "start", _finite(c, "start", self.start))
+        _set(self, "duration", _finite(c, "duration", self.duration, lo=0.0, strict=True,
+                                       fix="give the bump length in seconds"))
+
+    @property
+    def stop(self) -> float:
+        """End of the bump (s)."""
+        return self.start + self.duration
+
+    def _selected(self, ts):
+        on = _window(ts, self.start, self.stop)
+        shape = np.where(on, np.sin(np.pi * (ts - self.start) / self.duration), 0.0)
+        return shape[:, None] * self._weights()[None, :]
+
+    def breakpoints(self) -> tuple:
+        return (self.start, self.stop)
+
+
+@dataclass(frozen=True)
+class Sinusoid(_Profile):
+    """Waves: ``amplitude sin(2 pi frequency t + phase) + offset``, for all t.
+
+    Attributes
+    ----------
+    amplitude : float or tuple of float
+        Amplitude (N m), scalar or one per selected joint.
+    frequency : float
+        Frequency (Hz), ``>= 0``.
+    phase : float
+        Phase at t = 0 (rad).
+    offset : float or tuple of float
+        Constant added (N m), scalar or one per selected joint.
+    joints : tuple of int
+        0-based joint indices.
+    n : int
+        Number of joints.
+    """
+
+    amplitude: float | tuple
+    frequency: float
+    phase: float = 0.0
+    offset: float | tuple = 0.0
+    joints: tuple = (0,)
+    n: int = 3
+
+    kind = "sinusoid"
+
+    def __post_init__(self):
+        c = type(self).__name__
+        _set(self, "joints", _joints(c, self.joints, self.n))
+        _set(self, "n", int(self.n))
+        k = len(self.joints)
+        _set(self, "amplitude", _per_joint(c, "amplitude", self.amplitude, k))
+        _set(self, "offset", _per_joint(c, "offset", self.offset, k))
+        _set(self, "frequency", _finite(c, "frequency", self.frequency, lo=0.0,
+                                        fix="give the wave frequency in Hz"))
+        _set(self, "phase", _finite(c, "phase", self.phase))
+
+    def _selected(self, ts):
+        k = len(self.joints)
+        amp = np.broadcast_to(np.asarray(self.amplitude, float), (k,))
+        off = np.broadcast_to(np.asarray(self.offset, float), (k,))
+        s = np.sin(2.0 * np.pi * self.frequency * ts + self.phase)
+        return s[:, None] * amp[None, :] + off[None, :]
+
+
+@dataclass(frozen=True)
+class BandLimitedNoise(_Profile):
+    """Seeded band-limited noise on ``[start, start + duration)``, zero elsewhere.
+
+    A random-phase multisine: on each selected joint,
+
+        Delta_j(t) = sum_k a_j sin(2 pi f_k (t - start) + phi_jk),   f_k = k / duration,
+
+    for ``k = 1 .. K``, ``K = floor(cutoff * duration)``, equal amplitudes
+    ``a_j = std_j sqrt(2 / K)`` and phases ``phi_jk`` drawn uniformly from
+    ``np.random.default_rng(seed)``. The spectrum is flat on ``(0, cutoff]`` and
+    empty above it; the mean is zero and the root-mean-square over the window is
+    exactly ``std``. The same seed gives the same signal, on every platform.
+
+    Attributes
+    ----------
+    std : float or tuple of float
+        Root-mean-square value over the window (N m), scalar or one per selected joint.
+    cutoff : float
+        Highest frequency (Hz), ``> 0``; ``cutoff * duration >= 1``.
+    duration : float
+        Window length (s), ``> 0``; also the period of the multisine.
+    seed : int
+        Seed of ``np.random.default_rng``, ``>= 0``.
+    start : float
+        Start of the window (s).
+    joints : tuple of int
+        0-based joint indices; each gets an independent signal.
+    n : int
+        Number of joints.
+    """
+
+    std: float | tuple
+    cutoff: float
+    duration: float
+    seed: int = 0
+    start: float = 0.0
+    joints: tuple = (0,)
+    n: int = 3
+
+    kind = "band_limited_noise"
+
+    def __post_init__(self):
+        c = type(self).__name__
+        _set(self, "joints", _joints(c, self.joints, self.n))
+        _set(self, "n", int(self.n))
+        _set(self, "std", _per_joint(c, "std", self.std, len(self.joints), lo=0.0))
+        _set(self, "cutoff", _finite(c, "cutoff", self.cutoff, lo=0.0, strict=True,
+                                     fix="give the band edge in Hz"))
+        _set(self, "duration", _finite(c, "duration", self.duration, lo=0.0, strict=True,
+                                       fix="give the noise window in seconds"))
+        _set(self, "start", _finite(c, "start", self.start))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ParameterError(f"{c}.seed must be a non-negative integer, got {self.seed!r}")
+        _set(self, "seed", int(self.seed))
+        if self.cutoff * self.duration < 1.0:
+            raise ParameterError(
+                f"{c}: cutoff * duration = {self.cutoff * self.duration:g} < 1 leaves no frequency "
+                f"k / duration in (0, cutoff]; raise cutoff above {1.0 / self.duration:g} Hz or "
+                "lengthen the duration")
+
+    @property
+    def stop(self) -> float:
+        """End of the window (s)."""
+        return self.start + self.duration
+
+    @cached_property
+    def frequencies(self) -> np.ndarray:
+        """Component frequencies ``f_k = k / duration`` (K,) in Hz (read-only)."""
+        K = int(math.floor(self.cutoff * self.duration + 1e-9))
+        f = np.arange(1, K + 1) / self.duration
+        f.setflags(write=False)
+        return f
+
+    @cached_property
+    def phases(self) -> np.ndarray:
+        """Component phases ``phi_jk`` (len(joints), K) in rad, drawn from the seed (read-only)."""
+        rng = np.random.default_rng(self.seed)
+        phi = rng.uniform(0.0, 2.0 * np.pi, size=(len(self.joints), self.frequencies.shape[0]))
+        phi.setflags(write=False)
+        return phi
+
+    def _selected(self, ts):
+        f = self.frequencies
+        K = f.shape[0]
+        phi = self.phases                                             # (k, K)
+        amp = np.broadcast_to(np.asarray(self.std, float), (len(self.joints),)) * math.sqrt(2.0 / K)
+        on = _window(ts, self.start, self.stop)
+        arg = 2.0 * np.pi * (ts - self.start)[:, None] * f[None, :]  # (N, K)
+        # sin(x + phi) = sin x cos phi + cos x sin phi: two (N, K) @ (K, k) products
+        vals = np.sin(arg) @ np.cos(phi).T + np.cos(arg) @ np.sin(phi).T
+        return np.where(on[:, None], vals * amp[None, :], 0.0)
+
+    def breakpoints(self) -> tuple:
+        return (self.start, self.stop)
+
+
+@dataclass(frozen=True)
+class Zero(_Profile):
+    """No disturbance: ``Delta(t) = 0`` (n,)."""
+
+    n: int = 3
+
+    kind = "zero"
+
+    def __post_init__(self):
+        if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 1:
+            raise ParameterError(f"Zero.n must be a positive integer (the number of joints), got {self.n!r}")
+        _set(self, "n", int(self.n))
+
+    @property
+    def joints(self) -> tuple:
+        return ()
+
+    def sample_many(self, ts) -> np.ndarray:
+        return np.zeros((_times(ts).shape[0], self.n))
+
+
+@dataclass(frozen=True)
+class Sum(_Profile):
+    """The sum of profiles acting on the same arm: ``Delta = sum_i terms[i]``.
+
+    Attributes
+    ----------
+    terms : tuple of profiles
+        At least one; all with the same ``n``. ``a + b`` builds a flat Sum.
+    """
+
+    terms: tuple = field(default=())
+
+    kind = "sum"
+
+    def __post_init__(self):
+        try:
+            terms = tuple(self.terms)
+        except TypeError:
+            raise ParameterError(f"Sum.terms must be a sequence of profiles, got {self.terms!r}") from None
+        if not terms:
+            raise ParameterError("Sum.terms is empty; give at least one profile (Zero(n) for none)")
+        for i, p in enumerate(terms):
+            if not isinstance(p, _Profile):
+                raise ParameterError(f"Sum.terms[{i}] is {type(p).__name__}, not a disturbance profile")
+        ns = {p.n for p in terms}
+        if len(ns) != 1:
+            raise ParameterError(f"Sum.terms act on arms of different sizes n={sorted(ns)}; "
+                                 "give every term the same n")
+        _set(self, "terms", terms)
+
+    @property
+    def n(self) -> int:
+        return self.terms[0].n
+
+    @property
+    def joints(self) -> tuple:
+        return tuple(sorted({j for p in self.terms for j in p.joints}))
+
+    def sample_many(self, ts) -> np.ndarray:
+        ts = _times(ts)
+        out = np.zeros((ts.shape[0], self.n))
+        for p in self.terms:
+            out += p.sample_many(ts)
+        return out
+
+    def breakpoints(self) -> tuple:
+        return tuple(sorted({b for p in self.terms for b in p.breakpoints()}))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "terms": [p.to_dict() for p in self.terms]}
+
+
+# -- defaults and conversion -------------------------------------------------------------
+
+def paper_disturbance(n: int = 3) -> Pulse:
+    """The paper's disturbance (MODEL.md section 3): 200 N m on joint 1 (index 0) during [1.7, 1.8) s.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints of the arm.
+    """
+    return Pulse(magnitude=200.0, start=1.7, duration=0.1, joints=(0,), n=n)
+
+
+_KINDS = {cls.kind: cls for cls in (Pulse, Step, HalfSine, Sinusoid, BandLimitedNoise, Zero, Sum)}
+
+
+def disturbance_from_dict(d: Mapping):
+    """Build a profile from its ``to_dict()`` form (e.g. a table of a TOML scenario file).
+
+    Parameters
+    ----------
+    d : mapping
+        ``{"type": <kind>, <field>: <value>, ...}``; kinds are ``pulse``, ``step``,
+        ``half_sine``, ``sinusoid``, ``band_limited_noise``, ``zero`` and ``sum``
+        (with ``terms``: a list of such mappings). ``d`` is not modified.
+
+    Raises
+    ------
+    ParameterError
+        Unknown type, unknown or missing fields, or invalid values.
+    """
+    if not isinstance(d, Mapping):
+        raise ParameterError(f"a disturbance must be a mapping with a 'type' key, got {type(d).__name__}")
+    kind = d.get("type")
+    if kind not in _KINDS:
+        raise ParameterError(f"unknown disturbance type {kind!r}; choose one of {sorted(_KINDS)}")
+    cls = _KINDS[kind]
+    kwargs = {k: v for k, v in d.items() if k != "type"}
+    if cls is Sum:
+        terms = kwargs.pop("terms", None)
+        if kwargs:
+            raise ParameterError(f"sum: unknown fields {sorted(kwargs)}; a sum has only 'terms'")
+        if not isinstance(terms, (list, tuple)):
+            raise ParameterError("sum: 'terms' must be a list of disturbance tables")
+        return Sum(tuple(disturbance_from_dict(t) for t in terms))
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(kwargs) - names)
+    if unknown:
+        raise ParameterError(f"{kind}: unknown fields {unknown}; allowed are {sorted(names)}")
+    kwargs = {k: (tuple(v) if isinstance(v, list) else v) for k, v in kwargs.items()}
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:  # missing required fields
+        raise ParameterError(f"{kind}: {exc}; required fields are "
+                             f"{[f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]}") from None

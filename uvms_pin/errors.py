@@ -1,0 +1,69 @@
+"""Exceptions raised by uvms_pin.
+
+Every error names the problem and, where there is one, the fix. All derive from
+:class:`UvmsError`; the value-type errors also derive from :class:`ValueError`
+so that generic ``except ValueError`` handlers keep working.
+"""
+
+from __future__ import annotations
+
+
+class UvmsError(Exception):
+    """Base class of every error uvms_pin raises on purpose."""
+
+
+class ModelError(UvmsError, ValueError):
+    """The robot description cannot be used (malformed URDF, unsupported joint, bad inertia)."""
+
+
+class ModelFileNotFoundError(ModelError, FileNotFoundError):
+    """The URDF file given does not exist."""
+
+
+class GeometryError(ModelError):
+    """A link lacks the cylinder geometry that the hydrodynamic model needs."""
+
+
+class ParameterError(UvmsError, ValueError):
+    """A physical parameter or gain is out of its valid range (negative mass, gamma_2 >= 1, ...)."""
+
+
+class StepSizeError(ParameterError):
+    """The integration time step is non-positive, non-finite, or too large for the dynamics."""
+
+
+class StateError(UvmsError, ValueError):
+    """A state or input vector has the wrong shape or non-finite entries."""
+
+
+class SimulationDiverged(UvmsError, RuntimeError):
+    """A run left the valid state region. ``.results`` holds everything computed up to then.
+
+    Attributes
+    ----------
+    time : float
+        Simulation time (s) of the last valid sample.
+    quantity : str
+        The quantity that failed (``"q"``, ``"v"``, ``"I"`` or ``"u"``).
+    results : uvms_pin.results.Results or None
+        The run truncated at the last valid sample.
+    """
+
+    def __init__(self, message: str, *, time: float = float("nan"), quantity: str = "", results=None):
+        super().__init__(message)
+        self.time = time
+        self.quantity = quantity
+        self.results = results
+
+
+class SimulationInterrupted(UvmsError, KeyboardInterrupt):
+    """A run was interrupted (Ctrl-C). ``.results`` holds everything computed up to then."""
+
+    def __init__(self, message: str, *, time: float = float("nan"), results=None):
+        super().__init__(message)
+        self.time = time
+        self.results = results
+
+
+class OptionalDependencyError(UvmsError, ImportError):
+    """An optional extra (meshcat, distributed, ...) is needed and not installed."""

@@ -1,0 +1,178 @@
+"""Gaussian radial-basis-function layer (the ``h(X)`` of the paper's eq. 15-17).
+
+A layer of ``p`` Gaussian nodes over an ``m``-dimensional input ``X``::
+
+    h_j(X) = exp( -||X - c_j||^2 / (2 b_j^2) ),   j = 1..p          (MODEL.md section 5)
+
+The network output ``W^T h(X)`` is formed by the controllers, which own the
+weights ``W`` (p, n) as explicit state; this module only holds the fixed
+centres ``c_j`` and widths ``b_j``.
+
+The arithmetic is one compiled function, :func:`gaussian_rbf`, used both by
+:meth:`RBFLayer.__call__` and inside the controller kernels (one
+implementation of the formula).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .errors import ParameterError, StateError
+
+__all__ = ["RBFLayer", "gaussian_rbf"]
+
+
+@numba.njit(cache=True)
+def gaussian_rbf(X, centers, inv_two_b2):
+    """Gaussian node activations ``h`` (p,) for one input ``X`` (m,) (compiled).
+
+    Parameters
+    ----------
+    X : ndarray (m,)
+        Network input.
+    centers : ndarray (p, m)
+        Node centres ``c_j`` (rows).
+    inv_two_b2 : ndarray (p,)
+        ``1 / (2 b_j^2)`` per node.
+
+    Returns
+    -------
+    h : ndarray (p,)
+        ``h_j = exp(-||X - c_j||^2 / (2 b_j^2))`` in (0, 1]; a new array.
+        An input so far away that ``||X - c_j||^2`` overflows gives 0, never NaN.
+    """
+    p, m = centers.shape
+    h = np.empty(p)
+    for j in range(p):
+        d2 = 0.0
+        for i in range(m):
+            r = X[i] - centers[j, i]
+            d2 += r * r
+        h[j] = math.exp(-d2 * inv_two_b2[j])  # MODEL.md sec. 5: h_j = exp(-|X - c_j|^2 / (2 b_j^2))
+    return h
+
+
+class RBFLayer:
+    """A fixed layer of ``p`` Gaussian RBF nodes on an ``m``-dimensional input.
+
+    Parameters
+    ----------
+    centers : array_like (p, m)
+        Node centres ``c_j``, one per row; finite. A 1-D array (p,) is read as
+        ``p`` nodes on a scalar input (m = 1).
+    widths : float or array_like (p,)
+        Node widths ``b_j`` (same unit as the input); positive and finite. A
+        scalar is used for every node.
+
+    Attributes
+    ----------
+    centers : ndarray (p, m)
+        Read-only copy of the centres.
+    widths : ndarray (p,)
+        Read-only copy of the widths.
+    p, m : int
+        Number of nodes and input dimension.
+
+    Raises
+    ------
+    ParameterError
+        Empty or non-finite centres, a widths array of the wrong shape,
+        or non-positive / non-finite widths.
+
+    Examples
+    --------
+    >>> layer = RBFLayer.grid(6)          # MODEL.md default: 7 nodes on [-1.5, 1.5], b = 3
+    >>> layer(np.zeros(6)).shape
+    (7,)
+    """
+
+    def __init__(self, centers, widths=3.0):
+        c = np.array(centers, dtype=float)
+        if c.ndim == 1:
+            c = c[:, None]
+        if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
+            raise ParameterError(f"centers must have shape (p, m) with p, m >= 1, got {np.shape(centers)}")
+        if not np.all(np.isfinite(c)):
+            raise ParameterError("centers must be finite; got non-finite entries")
+        p = c.shape[0]
+        b = np.array(widths, dtype=float)
+        if b.ndim == 0:
+            b = np.full(p, float(b))
+        if b.shape != (p,):
+            raise ParameterError(f"widths must be a scalar or have shape ({p},) (one per centre), "
+                                 f"got {np.shape(widths)}")
+        if not np.all(np.isfinite(b)) or np.any(b <= 0.0):
+            raise ParameterError(f"widths must be positive and finite (b_j > 0), got {b}")
+        c = np.ascontiguousarray(c)
+        c.flags.writeable = False
+        b.flags.writeable = False
+        inv = 1.0 / (2.0 * b * b)
+        inv.flags.writeable = False
+        self.centers = c
+        self.widths = b
+        self.inv_two_b2 = inv  # 1 / (2 b_j^2), the form the kernels use
+        self.p, self.m = c.shape
+
+    @classmethod
+    def grid(cls, n_inputs: int, nodes: int = 7, low: float = -1.5, high: float = 1.5,
+             width: float = 3.0) -> "RBFLayer":
+        """The MODEL.md default layer: ``nodes`` centres running together along ``[low, high]``.
+
+        Centre ``j`` takes the same value ``low + j (high - low) / (nodes - 1)`` in
+        every input dimension: a diagonal line of ``p = nodes`` centres, not a
+        tensor grid (which would have ``nodes ** n_inputs`` nodes).
+
+        Parameters
+        ----------
+        n_inputs : int
+            Input dimension ``m`` (e.g. ``2 n`` for ``X = [q, q_dot]``).
+        nodes : int
+            Number of nodes ``p`` (>= 1); one node sits at ``low``.
+        low, high : float
+            Range of the centre values (``low <= high``, finite).
+        width : float
+            Width ``b`` of every node (> 0).
+
+        Returns
+        -------
+        RBFLayer
+            ``p = nodes``, ``m = n_inputs``.
+        """
+        if isinstance(n_inputs, bool) or int(n_inputs) != n_inputs or n_inputs < 1:
+            raise ParameterError(f"n_inputs must be an integer >= 1, got {n_inputs!r}")
+        if isinstance(nodes, bool) or int(nodes) != nodes or nodes < 1:
+            raise ParameterError(f"nodes must be an integer >= 1, got {nodes!r}")
+        low, high = float(low), float(high)
+        if not (math.isfinite(low) and math.isfinite(high)) or low > high:
+            raise ParameterError(f"low and high must be finite with low <= high, got low={low}, high={high}")
+        values = np.linspace(low, high, int(nodes))
+        centers = np.repeat(values[:, None], int(n_inputs), axis=1)  # c_j = values[j] * (1, ..., 1)
+        return cls(centers, width)
+
+    def __call__(self, X) -> np.ndarray:
+        """Activations ``h`` (p,) for one input ``X`` (m,), or (N, p) for a time-major batch (N, m).
+
+        Raises
+        ------
+        StateError
+            ``X`` of the wrong shape or with non-finite entries.
+        """
+        X = np.asarray(X, dtype=float)
+        if X.ndim == 2 and X.shape[1] == self.m:
+            if not np.all(np.isfinite(X)):
+                raise StateError("RBF input X has non-finite entries")
+            out = np.empty((X.shape[0], self.p))
+            for k in range(X.shape[0]):
+                out[k] = gaussian_rbf(np.ascontiguousarray(X[k]), self.centers, self.inv_two_b2)
+            return out
+        if X.shape != (self.m,):
+            raise StateError(f"RBF input X must have shape ({self.m},) or (N, {self.m}), got {X.shape}")
+        if not np.all(np.isfinite(X)):
+            raise StateError(f"RBF input X has non-finite entries: {X}")
+        return gaussian_rbf(X, self.centers, self.inv_two_b2)
+
+    def __repr__(self) -> str:
+        return f"RBFLayer(p={self.p}, m={self.m}, widths in [{self.widths.min():g}, {self.widths.max():g}])"
