@@ -471,8 +471,9 @@ class BandLimitedNoise(_Profile):
         amp = np.broadcast_to(np.asarray(self.std, float), (len(self.joints),)) * math.sqrt(2.0 / K)
         on = _window(ts, self.start, self.stop)
         arg = 2.0 * np.pi * (ts - self.start)[:, None] * f[None, :]  # (N, K)
-        # sin(x + phi) = sin x cos phi + cos x sin phi: two (N, K) @ (K, k) products
-        vals = np.sin(arg) @ np.cos(phi).T + np.cos(arg) @ np.sin(phi).T
+        # elementwise, summed along the last axis: each row is computed the same way
+        # whatever N is, so profile(t) and sample_many(ts) agree bit for bit
+        vals = np.sum(np.sin(arg[:, None, :] + phi[None, :, :]), axis=2)  # (N, k)
         return np.where(on[:, None], vals * amp[None, :], 0.0)
 
     def breakpoints(self) -> tuple:
@@ -605,5 +606,5 @@ def disturbance_from_dict(d: Mapping):
     try:
         return cls(**kwargs)
     except TypeError as exc:  # missing required fields
-        raise ParameterError(f"{kind}: {exc}; required fields are "
-                             f"{[f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]}") from None
+        required = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]
+        raise ParameterError(f"{kind}: {exc}; required fields are {required}") from None

@@ -12,8 +12,25 @@ digital controller's zero-order hold).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 __all__ = ["rk4_step", "semi_implicit_euler_step", "STEPPERS"]
+
+
+@njit(cache=True)
+def _axpy(x, a, k):
+    """``x + a k`` as a new array (one compiled call instead of two numpy temporaries)."""
+    return x + a * k
+
+
+@njit(cache=True)
+def _rk4_combine(x, dt, k1, k2, k3, k4):
+    """``x + dt/6 (k1 + 2 k2 + 2 k3 + k4)``."""
+    out = np.empty_like(x)
+    c = dt / 6.0
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    return out
 
 
 def rk4_step(system, t: float, x: np.ndarray, u: np.ndarray, dt: float, delta=None) -> np.ndarray:
@@ -38,11 +55,12 @@ def rk4_step(system, t: float, x: np.ndarray, u: np.ndarray, dt: float, delta=No
     dt = system.check_step(dt)
     f = system.derivative
     h = 0.5 * dt
+    x = np.ascontiguousarray(x, dtype=float)
     k1 = f(t, x, u, delta)
-    k2 = f(t + h, x + h * k1, u, delta)
-    k3 = f(t + h, x + h * k2, u, delta)
-    k4 = f(t + dt, x + dt * k3, u, delta)
-    return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    k2 = f(t + h, _axpy(x, h, k1), u, delta)
+    k3 = f(t + h, _axpy(x, h, k2), u, delta)
+    k4 = f(t + dt, _axpy(x, dt, k3), u, delta)
+    return _rk4_combine(x, dt, k1, k2, k3, k4)
 
 
 def semi_implicit_euler_step(system, t: float, x: np.ndarray, u: np.ndarray, dt: float,

@@ -186,6 +186,8 @@ class Plant:
 
     def check_step(self, dt) -> float:
         """Return dt as a float or raise :class:`StepSizeError` naming the problem and the fix."""
+        if type(dt) is float and 0.0 < dt <= self._max_step:   # the common case, checked fast
+            return dt
         try:
             dt = float(dt)
         except (TypeError, ValueError):
@@ -252,7 +254,9 @@ class Plant:
         u = self._check_u(u)
         n = self.n
         if self.disturbance is not None:
-            d = np.asarray(self.disturbance(t), dtype=float)
+            d = self.disturbance(t)
+            if type(d) is not np.ndarray or d.dtype != np.float64:
+                d = np.asarray(d, dtype=float)
             if delta is not None:
                 d = d + np.asarray(delta, dtype=float)
         elif delta is not None:
@@ -263,8 +267,6 @@ class Plant:
             raise StateError(f"disturbance must have shape ({n},), got {d.shape}")
         q = x[:n]
         v = x[n:2 * n]
-        if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
-            raise StateError(f"t = {t:.6g} s: {_STATUS_TEXT[K.STATUS_BAD_STATE]}: x = {x}")
         model, data = self._model, self._data
         Mu = pin.crba(model, data, q)
         nle = pin.nonLinearEffects(model, data, q, v)

@@ -235,6 +235,19 @@ class JointReference:
     tol : float
         Position tolerance of the IK (m).
 
+    Attributes
+    ----------
+    method : str
+        ``"closed_form"`` or ``"newton"``, as chosen.
+    n : int
+        Number of joints.
+    duration : float
+        The path's duration (s).
+    grid_t : ndarray (M + 1,)
+        Check grid on ``[0, duration]`` (s), read-only.
+    grid_q, grid_v : ndarray (M + 1, n)
+        ``q_d`` and ``v_d`` on the grid (angles unwrapped), read-only.
+
     Raises
     ------
     ParameterError
@@ -317,10 +330,12 @@ class JointReference:
         lo, hi = abs(L2 - L3), L2 + L3
         bad = np.flatnonzero((d > hi + 1e-12) | (d < lo - 1e-12))
         if bad.size:
-            k = bad[np.argmax(np.maximum(d[bad] - hi, lo - d[bad]))]
+            k = bad[0]
+            w = bad[np.argmax(np.maximum(d[bad] - hi, lo - d[bad]))]
             raise ParameterError(
                 f"the path leaves the workspace at t = {ts[k]:.4f} s: p_d = {np.round(P[k], 4).tolist()} is "
-                f"{d[k]:.4f} m from joint 2, the arm reaches {lo:.4f} to {hi:.4f} m; move or shrink the path")
+                f"{d[k]:.4f} m from joint 2 (worst {d[w]:.4f} m at t = {ts[w]:.4f} s), the arm reaches "
+                f"{lo:.4f} to {hi:.4f} m; move or shrink the path")
         self.grid_q = np.unwrap(Q, axis=0)
         V = np.empty_like(self.grid_q)
         Vp = self.path.velocity(ts)
@@ -368,7 +383,7 @@ class JointReference:
         Q = self.grid_q
         viol = (Q < lo - 1e-9) | (Q > hi + 1e-9)
         if np.any(viol):
-            k, j = np.argwhere(viol)[0]
+            k, j = (int(i) for i in np.argwhere(viol)[0])
             raise ParameterError(
                 f"q_d leaves the joint limits at t = {self.grid_t[k]:.4f} s: {self.model.names[j + 1]} = "
                 f"{Q[k, j]:.4f} rad, limits [{lo[j]:.4f}, {hi[j]:.4f}]; change the path or the branch, "
@@ -446,22 +461,33 @@ class JointReference:
 
     # -- positions ---------------------------------------------------------------------
     def _seed(self, ts: np.ndarray) -> np.ndarray:
-        """Cubic Hermite interpolation of the grid (q, v) at ``ts`` (N,) -> (N, n)."""
+        """Cubic Hermite interpolation of the grid (q, v) at ``ts`` (N,) -> (N, n).
+
+        Outside ``[0, duration]`` the end node is extrapolated linearly with its velocity.
+        """
         h = self._h
         M = self.grid_t.shape[0] - 1
-        k = np.clip(np.floor(ts / h).astype(int), 0, M - 1) if M > 0 else np.zeros(ts.shape, int)
-        s = (ts - self.grid_t[k]) / h
-        s = s[:, None]
+        tc = np.clip(ts, 0.0, self.duration)
+        k = np.clip(np.floor(tc / h).astype(int), 0, M - 1)
+        s = ((tc - self.grid_t[k]) / h)[:, None]
         q0, q1 = self.grid_q[k], self.grid_q[k + 1]
         m0, m1 = h * self.grid_v[k], h * self.grid_v[k + 1]
         h00 = 2 * s**3 - 3 * s**2 + 1
         h10 = s**3 - 2 * s**2 + s
         h01 = -2 * s**3 + 3 * s**2
         h11 = s**3 - s**2
-        return h00 * q0 + h10 * m0 + h01 * q1 + h11 * m1
+        seed = h00 * q0 + h10 * m0 + h01 * q1 + h11 * m1
+        before, after = ts < 0.0, ts > self.duration
+        seed[before] = self.grid_q[0] + ts[before, None] * self.grid_v[0]
+        seed[after] = self.grid_q[-1] + (ts[after, None] - self.duration) * self.grid_v[-1]
+        return seed
 
     def positions(self, ts) -> np.ndarray:
-        """``q_d`` at many times: ``ts`` (N,) s -> (N, n) rad."""
+        """``q_d`` at many times: ``ts`` (N,) s -> (N, n) rad, on the grid's branch.
+
+        Valid on ``[0, duration]``; a little beyond it the grid's end velocity
+        extrapolates the branch (the IK itself is still exact there).
+        """
         ts, _ = _as_times(ts)
         seed = self._seed(ts)
         P = self.path.position(ts)

@@ -1,0 +1,146 @@
+"""The paper's comparison: PD, NN and NN-NFTSM tracking the helix under the 200 N disturbance.
+
+    python examples/track_helix.py                 # table + figures into out/track_helix/
+    python examples/track_helix.py --ablation      # also: what each part of NN-NFTSM contributes
+    python examples/track_helix.py --meshcat       # and watch the three arms in the browser
+
+Writes into the output folder: one .npz and one .csv per controller, metrics.json,
+table.txt, the paper-style figures (Fig. 2-8), and comparison.html (a
+self-contained Meshcat animation, when meshcat is installed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import uvms_pin as up
+from uvms_pin import metrics
+from uvms_pin.paper import ablation_controllers, paper_controllers, paper_plant, paper_reference
+from uvms_pin.simulate import compare
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def progress_printer(label: str):
+    """A one-line progress indicator on a terminal, silent otherwise."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(frac: float) -> None:
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r  {label:<22} [{bar:<30}] {100 * frac:5.1f} %")
+        if frac >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def run(controllers: dict, plant, reference, dt: float, control_period):
+    results = {}
+    for label, ctrl in controllers.items():
+        t0 = time.perf_counter()
+        results.update(compare(plant, {label: ctrl}, reference, dt=dt, control_period=control_period,
+                               progress=progress_printer(label), on_divergence="return"))
+        r = results[label]
+        note = f": {r.message}"[:160] if r.status != "complete" else ""
+        print(f"  {label:<22} {time.perf_counter() - t0:6.2f} s wall, status {r.status}{note}")
+    return results
+
+
+def update_readme(table: str, figure: Path) -> None:
+    """Put the generated table and figure between the README's markers."""
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    start, end = "<!-- track_helix:table:start -->", "<!-- track_helix:table:end -->"
+    if start not in text or end not in text:
+        print("README.md has no track_helix markers; not updated")
+        return
+    docs = ROOT / "docs"
+    docs.mkdir(exist_ok=True)
+    target = docs / figure.name
+    target.write_bytes(figure.read_bytes())
+    block = f"{start}\n```text\n{table}\n```\n\n![{figure.stem}](docs/{figure.name})\n{end}"
+    head, rest = text.split(start, 1)
+    tail = rest.split(end, 1)[1]
+    readme.write_text(head + block + tail)
+    print(f"README.md updated with the table and docs/{figure.name}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("out/track_helix"), help="output folder")
+    ap.add_argument("--dt", type=float, default=1e-3, help="integration step (s)")
+    ap.add_argument("--control-period", type=float, default=None, help="control period (s), default dt")
+    ap.add_argument("--ablation", action="store_true", help="also run the NN-NFTSM ablation")
+    ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ap.add_argument("--meshcat", action="store_true", help="replay the comparison in a Meshcat viewer")
+    ap.add_argument("--speed", type=float, default=1.0, help="Meshcat replay speed (1 = real time)")
+    ap.add_argument("--update-readme", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    plant = paper_plant()
+    reference = paper_reference(plant.arm.copy())
+    print(f"uvms_pin {up.__version__}: {plant}")
+    print(f"helix {reference.path}, disturbance {plant.disturbance}")
+    print(f"RK4, dt = {args.dt:g} s, control period = {args.control_period or args.dt:g} s, "
+          f"{reference.duration:g} s")
+
+    results = run(paper_controllers(), plant, reference, args.dt, args.control_period)
+    table = metrics.comparison_table(results)
+    after = metrics.comparison_table(results, t_from=1.7)
+    print("\nEnd-effector tracking over the whole run (10 s):")
+    print(table)
+    print("\nFrom the disturbance on (t >= 1.7 s):")
+    print(after)
+
+    summary = {label: metrics.summarize(r) for label, r in results.items()}
+    for label, r in results.items():
+        stem = label.replace(" ", "_").replace("-", "_").lower()
+        r.save(out / f"{stem}.npz")
+        r.to_csv(out / f"{stem}.csv")
+    from uvms_pin.results import _atomic_write
+
+    _atomic_write(out / "metrics.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
+    _atomic_write(out / "table.txt", lambda f: f.write((table + "\n").encode()))
+
+    if args.ablation:
+        abl = run(ablation_controllers(), plant, reference, args.dt, args.control_period)
+        abl_table = metrics.comparison_table(abl)
+        print("\nAblation of NN-NFTSM (whole run):")
+        print(abl_table)
+        _atomic_write(out / "ablation.txt", lambda f: f.write((abl_table + "\n").encode()))
+
+    if not args.no_figures:
+        from uvms_pin.plotting import paper_figures
+
+        paths = paper_figures(results, out)
+        print(f"\n{len(paths)} figures in {out}/")
+        if args.update_readme:
+            update_readme(table, out / "fig5_tracking_error.png")
+
+    try:
+        from uvms_pin import viz
+    except ImportError:  # pragma: no cover - viz module missing
+        viz = None
+    if viz is not None:
+        try:
+            html = viz.export_comparison_html(plant.arm, results, out / "comparison.html",
+                                              helix=results["PD"].p_d)
+            print(f"self-contained animation: {html}")
+        except up.OptionalDependencyError as exc:
+            print(f"(no HTML animation: {exc})")
+        if args.meshcat:
+            viz.play_comparison_live(plant.arm, results, helix=results["PD"].p_d, speed=args.speed)
+    print(f"results, metrics.json and table.txt in {out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
