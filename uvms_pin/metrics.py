@@ -180,4 +180,6 @@ def comparison_table(results: dict, unit: str = "mm", *, t_from=None, t_to=None)
 
 
 def _fmt(x: float, decimals: int) -> str:
-    return f"{x:.{decimals}f}" if math.isfinite(x) else str(x)
+    if not math.isfinite(x):
+        return str(x)
+    return f"{x:.3g}" if abs(x) >= 1e6 else f"{x:.{decimals}f}"

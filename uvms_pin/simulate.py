@@ -240,10 +240,6 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
                 status, last = "diverged", k
                 message = f"diverged at t = {ts[k + 1]:.6g} s: {_quantity(i, n, xn, bvec)}"
                 break
-            if not np.all(np.isfinite(u)):
-                status, last = "diverged", k
-                message = f"diverged at t = {t:.6g} s: the controller output u is not finite"
-                break
             x = xn
     except KeyboardInterrupt:
         status, last = "interrupted", k - 1
