@@ -125,19 +125,17 @@ def main(argv=None) -> int:
         if args.update_readme:
             update_readme(table, out / "fig5_tracking_error.png")
 
+    from uvms_pin import viz
+
+    runs = list(results.values())
+    events = {"200 N disturbance": 1.7}
     try:
-        from uvms_pin import viz
-    except ImportError:  # pragma: no cover - viz module missing
-        viz = None
-    if viz is not None:
-        try:
-            html = viz.export_comparison_html(plant.arm, results, out / "comparison.html",
-                                              helix=results["PD"].p_d)
-            print(f"self-contained animation: {html}")
-        except up.OptionalDependencyError as exc:
-            print(f"(no HTML animation: {exc})")
+        html = viz.export_html(out / "comparison.html", runs, arm=plant.arm, helix=runs[0].p_d, events=events)
+        print(f"self-contained animation (open in a browser): {html}")
         if args.meshcat:
-            viz.play_comparison_live(plant.arm, results, helix=results["PD"].p_d, speed=args.speed)
+            viz.play_comparison(runs, arm=plant.arm, helix=runs[0].p_d, events=events, speed=args.speed)
+    except up.OptionalDependencyError as exc:
+        print(f"(no Meshcat animation: {exc})")
     print(f"results, metrics.json and table.txt in {out}/")
     return 0
 
