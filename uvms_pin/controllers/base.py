@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol, Tuple, runtime_checkable
+from typing import Any, NamedTuple, Protocol, Tuple, runtime_checkable
 
 import numpy as np
 
 from ..errors import ParameterError, StateError
 
-__all__ = ["Controller", "PDState", "NNState", "check_state", "check_reference", "check_period",
+__all__ = ["Controller", "PDState", "NNState", "check_reference", "check_period",
            "gain_vector", "gain_scalar"]
 
 
@@ -79,17 +79,21 @@ class PDState:
     """The (empty) state of a PD controller: it has nothing that evolves."""
 
 
-@dataclass(frozen=True, eq=False)
-class NNState:
-    """State of a cascade RBF-NN controller: the adaptive weights (eq. 17).
+class NNState(NamedTuple):
+    """State of a cascade RBF-NN controller: the adaptive weights (eq. 17). Immutable.
+
+    A named tuple (cheap to build once per control step). Treat its arrays as
+    immutable: the controllers never write them and return new arrays in a new
+    state at every step. (They are not flagged read-only because Numba's
+    dispatcher takes a slow path for read-only arrays, ~0.25 us each per call.)
 
     Attributes
     ----------
     W1_hat : ndarray (p1, n)
-        Weights of the mechanical-loop network, ``W1_hat^T h1(X1)`` (N*m) estimates
-        what the nominal model misses. Read-only.
+        Weights of the mechanical-loop network; ``W1_hat^T h1(X1)`` (N m) estimates
+        what the nominal model misses.
     W2_hat : ndarray (p2, n)
-        Weights of the electrical-loop network, ``W2_hat^T h2(X2)`` (V). Read-only.
+        Weights of the electrical-loop network; ``W2_hat^T h2(X2)`` (V).
     """
 
     W1_hat: np.ndarray
@@ -97,21 +101,6 @@ class NNState:
 
 
 # -- checks shared by the controllers -------------------------------------------------------------
-
-def check_state(x, n: int) -> np.ndarray:
-    """The state ``x = (q, q_dot, I)`` (3n,) as a float array; shape check only (finiteness is
-    checked by the compiled kernels, which report it back).
-
-    Raises
-    ------
-    StateError
-        ``x`` does not have shape (3n,).
-    """
-    x = np.asarray(x, dtype=np.float64)
-    if x.shape != (3 * n,):
-        raise StateError(f"x must be (q, q_dot, I) concatenated, shape ({3 * n},), got {x.shape}")
-    return x
-
 
 def check_reference(ref, n: int):
     """``(q_d, v_d, a_d)`` as three float arrays (n,) from a 3-tuple or a (3, n) array.
@@ -126,9 +115,9 @@ def check_reference(ref, n: int):
     except (TypeError, ValueError):
         raise StateError("ref must be (q_d, q_dot_d, q_ddot_d): three arrays of shape "
                          f"({n},)") from None
-    q_d = np.asarray(q_d, dtype=np.float64)
-    v_d = np.asarray(v_d, dtype=np.float64)
-    a_d = np.asarray(a_d, dtype=np.float64)
+    q_d = np.ascontiguousarray(q_d, dtype=np.float64)
+    v_d = np.ascontiguousarray(v_d, dtype=np.float64)
+    a_d = np.ascontiguousarray(a_d, dtype=np.float64)
     if q_d.shape != (n,) or v_d.shape != (n,) or a_d.shape != (n,):
         raise StateError(f"ref entries must each have shape ({n},), got {q_d.shape}, {v_d.shape}, "
                          f"{a_d.shape}")

@@ -15,7 +15,12 @@ with ``h`` and ``s`` (``eta``) held over the period (zero-order hold)::
     W+ = exp(-k2 T) W + (1 - exp(-k2 T)) / k2 * k1 h s^T       (-> W + T k1 h s^T as k2 -> 0)
 
 The arithmetic is one compiled kernel, :func:`cascade_law`; the Pinocchio
-calls of the nominal model run in Python just before it.
+calls of the nominal model run in Python just before it. It is tested against
+a pure-numpy transcription of the equations above (tests/test_controllers.py).
+
+Numba's on-disk cache (``cache=True``) keys a kernel on its own file only: after
+editing ``surfaces.py`` or ``rbf.py`` (which the kernel inlines), delete the
+``*.nbi``/``*.nbc`` files in ``uvms_pin/**/__pycache__`` or touch this file.
 """
 
 from __future__ import annotations
@@ -32,23 +37,36 @@ from .base import NNState, check_period, check_reference, gain_scalar, gain_vect
 from .nominal import FullNominal, NoNominal, RigidNominal
 from .surfaces import linear_terms, nftsm_terms
 
-__all__ = ["CascadeNNController", "cascade_law", "resolve_nominal", "SIGNALS", "zoh_weight_factors"]
+__all__ = ["CascadeNNController", "cascade_law", "frobenius_norms", "pack_params", "resolve_nominal", "SIGNALS",
+           "zoh_weight_factors"]
 
 #: Signals an RBF input can be built from, each (n,), in the order of the kernel's stack.
 SIGNALS = ("q", "v", "I", "e", "e_dot", "q_d", "v_d", "a_d")
-
-# Rows of the per-joint parameter array P (9, n) the kernel reads:
-# beta1 (or Lambda), beta2, gamma1, gamma2, w_bar, R_e, L_e, K_e, K_me.
-# Entries of the scalar parameter array S the kernel reads.
-_S_MODE, _S_ALPHA1, _S_ALPHA2, _S_K1, _S_K2, _S_SAT = range(6)
 
 #: Surface kinds (kernel codes).
 SURFACE_LINEAR = 0
 SURFACE_NFTSM = 1
 
+# The kernel reads every constant from one flat float array (one argument keeps the
+# call cheap): a header, then P (9, n) per joint (beta1 or Lambda, beta2, gamma1,
+# gamma2, clip level of the terminal term, R_e, L_e, K_e, K_me), then per layer
+# the centres (p, m), 1/(2 b^2) (p,) and the input indices into Z (m,).
+_H_N, _H_P1, _H_M1, _H_P2, _H_M2, _H_MODE, _H_ALPHA1, _H_ALPHA2, _H_K1, _H_K2 = range(10)
+_HEADER = 10
+
 #: Status codes of the kernel (0: ok).
 _STATUS_NAMES = {1: "x (the measured state q, q_dot, I)", 2: "ref (q_d, q_dot_d, q_ddot_d)",
-                 3: "the nominal model terms (M_hat, C_hat, g_hat)", 4: "the controller state (W1_hat, W2_hat)"}
+                 3: "the nominal model terms (M_hat, C_hat, g_hat)",
+                 4: "the controller state (W1_hat, W2_hat)"}
+
+
+def pack_params(n, P, layer1, idx1, layer2, idx2, mode, alpha1, alpha2, k1, k2):
+    """The flat parameter array :func:`cascade_law` reads (private layout, see the comment above)."""
+    header = np.array([n, layer1.p, layer1.m, layer2.p, layer2.m, mode, alpha1, alpha2, k1, k2],
+                      dtype=np.float64)
+    return np.concatenate([header, np.asarray(P, float).ravel(),
+                           layer1.centers.ravel(), layer1.inv_two_b2, np.asarray(idx1, float),
+                           layer2.centers.ravel(), layer2.inv_two_b2, np.asarray(idx2, float)])
 
 
 @numba.njit(cache=True)
@@ -68,7 +86,33 @@ def _all_finite(a):
 
 
 @numba.njit(cache=True)
-def cascade_law(x, q_d, v_d, a_d, M, C, g, W1, W2, c1, inv1, idx1, c2, inv2, idx2, P, S, T):
+def frobenius_norms(W1, W2):
+    """``(||W1||_F, ||W2||_F)`` (compiled: one call per control step in the simulator)."""
+    a = 0.0
+    for w in W1.flat:
+        a += w * w
+    b = 0.0
+    for w in W2.flat:
+        b += w * w
+    return math.sqrt(a), math.sqrt(b)
+
+
+@numba.njit(cache=True)
+def _layer_output(Z, params, o, p, m):
+    """``(h (p,), next offset)`` of the layer stored at ``params[o:]``, input ``X = Z[idx]``."""
+    centers = params[o:o + p * m].reshape((p, m))
+    o += p * m
+    inv = params[o:o + p]
+    o += p
+    X = np.empty(m)
+    for i in range(m):
+        X[i] = Z[int(params[o + i])]
+    o += m
+    return gaussian_rbf(X, centers, inv), o
+
+
+@numba.njit(cache=True)
+def cascade_law(x, q_d, v_d, a_d, M, C, g, W1, W2, params, T, u, W1n, W2n):
     """One step of the cascade law and the ZOH weight update (compiled).
 
     Parameters
@@ -85,104 +129,91 @@ def cascade_law(x, q_d, v_d, a_d, M, C, g, W1, W2, c1, inv1, idx1, c2, inv2, idx
         ``g_hat``.
     W1, W2 : ndarray (p1, n), (p2, n)
         Weights at the start of the period (not written).
-    c1, inv1, idx1 : ndarray (p1, m1), (p1,), int (m1,)
-        Centres and ``1/(2 b^2)`` of layer 1; ``X1 = Z[idx1]`` with
-        ``Z = [q, v, I, e, e_dot, q_d, v_d, a_d]`` (8n,).
-    c2, inv2, idx2 : same for layer 2.
-    P : ndarray (9, n)
-        Per joint: ``beta1 (or Lambda), beta2, gamma1, gamma2, w_bar, R_e, L_e, K_e, K_me``.
-    S : ndarray (6,)
-        ``surface kind, alpha1, alpha2, k1, k2, saturate``.
+    params : ndarray
+        Gains, motor constants and RBF layers, packed by :func:`pack_params`.
+        The RBF inputs are ``X = Z[idx]`` with ``Z = [q, v, I, e, e_dot, q_d, v_d, a_d]`` (8n,).
     T : float
         Control period (s).
+    u : ndarray (n,)
+        Output: voltages (V).
+    W1n, W2n : ndarray (p1, n), (p2, n)
+        Output: weights at the end of the period.
 
     Returns
     -------
-    u : ndarray (n,)
-        Voltages (V).
-    W1n, W2n : ndarray (p1, n), (p2, n)
-        Weights at the end of the period.
     status : int
         0 ok; 1, 2, 3, 4: non-finite ``x``, reference, nominal terms, weights
-        (the other outputs are then empty).
+        (the outputs are then not written).
     """
     n = q_d.shape[0]
-    empty1 = np.empty(0)
-    empty2 = np.empty((0, 0))
     if not _all_finite(x):
-        return empty1, empty2, empty2, 1
+        return 1
     if not (_all_finite(q_d) and _all_finite(v_d) and _all_finite(a_d)):
-        return empty1, empty2, empty2, 2
+        return 2
     if not (_all_finite(M) and _all_finite(C) and _all_finite(g)):
-        return empty1, empty2, empty2, 3
+        return 3
     if not (_all_finite(W1) and _all_finite(W2)):
-        return empty1, empty2, empty2, 4
+        return 4
+    p1 = int(params[_H_P1])
+    m1 = int(params[_H_M1])
+    p2 = int(params[_H_P2])
+    m2 = int(params[_H_M2])
+    P = params[_HEADER:_HEADER + 9 * n].reshape((9, n))
 
-    q = x[0:n]
-    v = x[n:2 * n]
-    I = x[2 * n:3 * n]
-    e = q_d - q                 # e = q_d - q
-    e_dot = v_d - v             # e_dot = q_dot_d - q_dot
+    # Signal stack Z = [q, v, I, e, e_dot, q_d, v_d, a_d] (8n,)
+    Z = np.empty(8 * n)
+    Z[0:3 * n] = x
+    for i in range(n):
+        Z[3 * n + i] = q_d[i] - x[i]           # e = q_d - q
+        Z[4 * n + i] = v_d[i] - x[n + i]       # e_dot = q_dot_d - q_dot
+        Z[5 * n + i] = q_d[i]
+        Z[6 * n + i] = v_d[i]
+        Z[7 * n + i] = a_d[i]
+    v = Z[n:2 * n]
+    I = Z[2 * n:3 * n]
+    e = Z[3 * n:4 * n]
+    e_dot = Z[4 * n:5 * n]
 
-    # Sliding surface s = e_dot + theta (eq. 10); theta, theta_dot of the chosen surface.
-    if S[_S_MODE] == 0.0:
+    # Sliding surface s = e_dot + theta (eq. 10), theta and theta_dot of the chosen surface.
+    if params[_H_MODE] == 0.0:
         theta, theta_dot = linear_terms(e, e_dot, P[0])
     else:
-        theta, theta_dot, _v_z = nftsm_terms(e, e_dot, P[0], P[1], P[2], P[3], P[4], S[_S_SAT] != 0.0)
+        theta, theta_dot, _v_z = nftsm_terms(e, e_dot, P[0], P[1], P[2], P[3], P[4])
     s = e_dot + theta
 
-    # RBF inputs from the signal stack Z = [q, v, I, e, e_dot, q_d, v_d, a_d].
-    Z = np.empty(8 * n)
-    Z[0:n] = q
-    Z[n:2 * n] = v
-    Z[2 * n:3 * n] = I
-    Z[3 * n:4 * n] = e
-    Z[4 * n:5 * n] = e_dot
-    Z[5 * n:6 * n] = q_d
-    Z[6 * n:7 * n] = v_d
-    Z[7 * n:8 * n] = a_d
-    h1 = gaussian_rbf(Z[idx1], c1, inv1)  # h1(X1)
-    h2 = gaussian_rbf(Z[idx2], c2, inv2)  # h2(X2)
-    p1 = h1.shape[0]
-    p2 = h2.shape[0]
+    o = _HEADER + 9 * n
+    h1, o = _layer_output(Z, params, o, p1, m1)   # h1(X1)
+    h2, o = _layer_output(Z, params, o, p2, m2)   # h2(X2)
 
-    alpha1 = S[_S_ALPHA1]
-    alpha2 = S[_S_ALPHA2]
+    alpha1 = params[_H_ALPHA1]
+    alpha2 = params[_H_ALPHA2]
     # tau_d = M_hat (a_d + theta_dot) + C_hat (v_d + theta) + g_hat + W1^T h1 + alpha1 M_hat s  (eq. 4, 16/24)
-    acc = a_d + theta_dot + alpha1 * s
-    vel = v_d + theta
-    tau_d = np.empty(n)
-    for i in range(n):
-        t = g[i]
-        for j in range(n):
-            Mij = M[i, j] if i <= j else M[j, i]  # symmetric M_hat from its upper triangle
-            t += Mij * acc[j] + C[i, j] * vel[j]
-        for k in range(p1):
-            t += W1[k, i] * h1[k]
-        tau_d[i] = t
-
-    # I_d = K_me^-1 tau_d, eta = I_d - I; u = R_e I_d + K_e v + W2^T h2 + alpha2 L_e eta  (eq. 4-5, 12, 16)
-    u = np.empty(n)
+    # I_d = K_me^-1 tau_d, eta = I_d - I                                                       (eq. 4, 12)
+    # u = R_e I_d + K_e q_dot + W2^T h2 + alpha2 L_e eta                                       (eq. 5, 16)
     eta = np.empty(n)
     for i in range(n):
-        I_d = tau_d[i] / P[8, i]
+        tau = g[i]
+        for j in range(n):
+            Mij = M[i, j] if i <= j else M[j, i]  # symmetric M_hat from its upper triangle
+            tau += Mij * (a_d[j] + theta_dot[j] + alpha1 * s[j]) + C[i, j] * (v_d[j] + theta[j])
+        for k in range(p1):
+            tau += W1[k, i] * h1[k]
+        I_d = tau / P[8, i]
         eta[i] = I_d - I[i]
         w = 0.0
         for k in range(p2):
             w += W2[k, i] * h2[k]
         u[i] = P[5, i] * I_d + P[7, i] * v[i] + w + alpha2 * P[6, i] * eta[i]
 
-    # Exact ZOH step of eq. 17 over the period T.
-    decay, gain = zoh_weight_factors(S[_S_K1], S[_S_K2], T)
-    W1n = np.empty((p1, n))
+    # Exact ZOH step of eq. 17 over the period T, h and s (eta) held.
+    decay, gain = zoh_weight_factors(params[_H_K1], params[_H_K2], T)
     for k in range(p1):
         for i in range(n):
             W1n[k, i] = decay * W1[k, i] + gain * (h1[k] * s[i])
-    W2n = np.empty((p2, n))
     for k in range(p2):
         for i in range(n):
             W2n[k, i] = decay * W2[k, i] + gain * (h2[k] * eta[i])
-    return u, W1n, W2n, 0
+    return 0
 
 
 _COMMON_DOC = """nominal : NoNominal, RigidNominal, FullNominal or object, optional
@@ -271,14 +302,12 @@ class CascadeNNController:
         P[1] = sp.get("beta2", 0.0)
         P[2] = sp.get("gamma1", 1.0)
         P[3] = sp.get("gamma2", 0.5)
-        P[4] = sp.get("w_bar", 1.0)
+        P[4] = sp.get("clip2", 1.0)
         P[5], P[6], P[7], P[8] = self.R_e, self.L_e, self.K_e, self.K_me
         P.flags.writeable = False
         self._P = P
-        S = np.array([float(self.surface_kind), self.alpha1, self.alpha2, self.k1, self.k2,
-                      1.0 if self.saturate else 0.0])
-        S.flags.writeable = False
-        self._S = S
+        self._params = pack_params(n, P, self.rbf1, self._idx1, self.rbf2, self._idx2, self.surface_kind,
+                                   self.alpha1, self.alpha2, self.k1, self.k2)
         if label is not None:
             self.label = str(label)
         self._shape1 = (self.rbf1.p, n)
@@ -345,7 +374,6 @@ class CascadeNNController:
                 raise StateError(f"{name} must have shape {shape}, got {W.shape}")
             if not np.all(np.isfinite(W)):
                 raise StateError(f"{name} has non-finite entries")
-        W.flags.writeable = False
         return W
 
     def update(self, t, x, ref, state, period):
@@ -369,7 +397,7 @@ class CascadeNNController:
         u : ndarray (n,)
             Motor voltages (V), a new array.
         new_state : NNState
-            Weights at ``t + T`` (new read-only arrays).
+            Weights at ``t + T`` (new arrays; ``state`` is not modified).
 
         Raises
         ------
@@ -379,7 +407,7 @@ class CascadeNNController:
             Negative or non-finite period.
         """
         n = self.n
-        x = np.asarray(x, dtype=np.float64)
+        x = np.ascontiguousarray(x, dtype=np.float64)
         if x.shape != (3 * n,):
             raise StateError(f"x must be (q, q_dot, I) concatenated, shape ({3 * n},), got {x.shape}")
         q_d, v_d, a_d = check_reference(ref, n)
@@ -390,15 +418,12 @@ class CascadeNNController:
         M, C, g = self._terms(x[:n], x[n:2 * n])
         if not self._trusted_nominal:
             M, C, g = self._check_terms(M, C, g)
-        rbf1, rbf2 = self.rbf1, self.rbf2
-        u, W1n, W2n, status = cascade_law(x, q_d, v_d, a_d, M, C, g, W1, W2,
-                                          rbf1.centers, rbf1.inv_two_b2, self._idx1,
-                                          rbf2.centers, rbf2.inv_two_b2, self._idx2,
-                                          self._P, self._S, T)
+        u = np.empty(n)
+        W1n = np.empty(self._shape1)
+        W2n = np.empty(self._shape2)
+        status = cascade_law(x, q_d, v_d, a_d, M, C, g, W1, W2, self._params, T, u, W1n, W2n)
         if status:
             raise StateError(f"{self.label}: non-finite entries in {_STATUS_NAMES[status]}")
-        W1n.flags.writeable = False
-        W2n.flags.writeable = False
         return u, NNState(W1n, W2n)
 
     def _state_weights(self, state):
@@ -427,7 +452,7 @@ class CascadeNNController:
     def weight_norms(self, state):
         """Frobenius norms ``(||W1_hat||_F, ||W2_hat||_F)`` of a state's weights."""
         W1, W2 = self._state_weights(state)
-        return float(np.sqrt(np.sum(W1 * W1))), float(np.sqrt(np.sum(W2 * W2)))
+        return frobenius_norms(W1, W2)
 
     def surface(self, e, e_dot):
         """``(theta, theta_dot)`` (n,) of this controller's sliding surface, ``s = e_dot + theta``.
@@ -441,7 +466,7 @@ class CascadeNNController:
         P = self._P
         if self.surface_kind == SURFACE_LINEAR:
             return linear_terms(e, e_dot, P[0])
-        theta, theta_dot, _ = nftsm_terms(e, e_dot, P[0], P[1], P[2], P[3], P[4], self.saturate)
+        theta, theta_dot, _ = nftsm_terms(e, e_dot, P[0], P[1], P[2], P[3], P[4])
         return theta, theta_dot
 
     def _check_errors(self, e, e_dot):

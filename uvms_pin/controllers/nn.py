@@ -21,6 +21,13 @@ class NNController(CascadeNNController):
         Surface slope (1/s), >= 0. Default 5 (MODEL.md sec. 5; not in the paper).
     {common}
 
+    Raises
+    ------
+    ParameterError
+        A gain out of its range (the message names it and the range), an
+        unknown input signal, an RBF layer of the wrong input size, or a
+        nominal model without ``n`` and ``terms``.
+
     Examples
     --------
     >>> ctrl = NNController()                      # rigid nominal arm, Table I gains

@@ -16,9 +16,9 @@ gives ``+-bound sign(e_dot)``), and overflow of ``|x|^k`` is resolved in log
 space. The bounds are:
 
 - ``w_bar`` for the saturated term (eq. 18, exact);
-- :data:`FTSM_BOUND` for the same term when saturation is off (the plain FTSM
-  derivative of eq. 8, an ablation): it is singular at ``e = 0`` and is clipped
-  to this huge finite number instead of becoming inf;
+- a huge finite guard, default :data:`FTSM_BOUND`, for the same term when
+  saturation is off (the plain FTSM derivative of eq. 8, an ablation): it is
+  singular at ``e = 0`` and is clipped there instead of becoming inf;
 - :data:`SURFACE_BOUND` for the other terms, which only matters when
   ``|e|^gamma1`` would overflow (``|e|`` beyond ~1e100): no physical input gets there.
 """
@@ -32,7 +32,7 @@ import numpy as np
 
 __all__ = ["FTSM_BOUND", "SURFACE_BOUND", "clipped_power_product", "nftsm_terms", "linear_terms"]
 
-#: Clip (finite) of the unsaturated FTSM term ``beta2 gamma2 |e|^(gamma2-1) e_dot`` (1/s * rad/s).
+#: Default clip (finite) of the unsaturated FTSM term ``beta2 gamma2 |e|^(gamma2-1) e_dot`` (1/s * rad/s).
 FTSM_BOUND = 1e100
 #: Clip (finite) of the other surface terms; reached only when ``|e|^gamma1`` would overflow.
 SURFACE_BOUND = 1e100
@@ -89,7 +89,7 @@ def clipped_power_product(c, x_abs, k, d, bound):
 
 
 @numba.njit(cache=True)
-def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, w_bar, saturate):
+def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, clip2):
     """NFTSM surface terms per joint (MODEL.md sec. 5, paper eq. 9 and 18-19).
 
     Parameters
@@ -100,10 +100,10 @@ def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, w_bar, saturate):
         Surface gains (>= 0).
     gamma1, gamma2 : ndarray (n,)
         Exponents, ``gamma1 >= 1``, ``0 < gamma2 < 1``.
-    w_bar : ndarray (n,)
-        Saturation level of eq. 18 (> 0).
-    saturate : bool
-        False gives the plain FTSM derivative (eq. 8), clipped to ``FTSM_BOUND``.
+    clip2 : ndarray (n,)
+        Clip level of the terminal term (> 0): ``w_bar`` of eq. 18 for the
+        nonsingular surface; a huge finite guard (default :data:`FTSM_BOUND`)
+        for the plain FTSM derivative of eq. 8.
 
     Returns
     -------
@@ -112,8 +112,7 @@ def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, w_bar, saturate):
     theta_dot : ndarray (n,)
         ``beta1 gamma1 |e|^(gamma1-1) e_dot + v_z`` (rad/s^2).
     v_z : ndarray (n,)
-        ``sat(beta2 gamma2 |e|^(gamma2-1) e_dot, w_bar)`` (eq. 18), ``|v_z| <= w_bar``
-        when saturating.
+        ``sat(beta2 gamma2 |e|^(gamma2-1) e_dot, clip2)`` (eq. 18), ``|v_z| <= clip2``.
     """
     n = e.shape[0]
     theta = np.empty(n)
@@ -127,8 +126,7 @@ def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, w_bar, saturate):
         theta[i] = (clipped_power_product(beta1[i], ea, gamma1[i], se, SURFACE_BOUND)
                     + clipped_power_product(beta2[i], ea, gamma2[i], se, SURFACE_BOUND))
         # eq. 18: v_z = sat(beta2 gamma2 |e|^(gamma2-1) e_dot, w_bar)
-        bound2 = w_bar[i] if saturate else FTSM_BOUND
-        v_z[i] = clipped_power_product(beta2[i] * gamma2[i], ea, gamma2[i] - 1.0, e_dot[i], bound2)
+        v_z[i] = clipped_power_product(beta2[i] * gamma2[i], ea, gamma2[i] - 1.0, e_dot[i], clip2[i])
         # eq. 19: theta_dot = beta1 gamma1 |e|^(gamma1-1) e_dot + v_z
         theta_dot[i] = clipped_power_product(beta1[i] * gamma1[i], ea, gamma1[i] - 1.0, e_dot[i],
                                              SURFACE_BOUND) + v_z[i]
