@@ -226,3 +226,10 @@ def test_disturbance_enters_with_minus_sign(arm):
     a_on = plant.derivative(1.75, x, np.zeros(3))[3:]
     M = plant.mass_matrix(x[:3])
     np.testing.assert_allclose(M @ (a_on - a_off), [-200.0, 0, 0], atol=1e-9)
+
+
+def test_compiled_ee_positions_match_pinocchio(arm, ur5, rng):
+    for a in (arm, ur5):
+        plant = up.Plant(a, hydro=up.HydroParams.dry())
+        Q = rng.uniform(-math.pi, math.pi, (50, a.n))
+        np.testing.assert_allclose(plant.ee_positions(Q), a.ee_positions(Q), atol=1e-12)

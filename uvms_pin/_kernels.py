@@ -472,3 +472,22 @@ def xdot(x, u, Mu, nle, delta, F, IC, uc):
         if not math.isfinite(out[i]):
             return out, STATUS_BAD_RESULT
     return out, STATUS_OK
+
+
+@njit(cache=True)
+def frame_positions(Q, F, IC, joint, p_frame):
+    """World positions (N, 3) of a point fixed in a joint frame, for N configurations (N, n).
+
+    ``joint`` is the 0-based carrying joint, ``p_frame`` (3,) the point in its frame
+    (the end-effector frame's origin); one compiled loop instead of N Pinocchio calls.
+    """
+    N, n = Q.shape
+    kind, axis, R0, p0 = _unpack_kin(F, IC)
+    out = np.empty((N, 3))
+    zero = np.zeros(n)
+    for s in range(N):
+        oR, op, J, V, Ab = kinematics(Q[s], zero, kind, axis, R0, p0)
+        for i in range(3):
+            out[s, i] = op[joint, i] + (oR[joint, i, 0] * p_frame[0] + oR[joint, i, 1] * p_frame[1]
+                                        + oR[joint, i, 2] * p_frame[2])
+    return out

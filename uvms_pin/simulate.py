@@ -68,11 +68,17 @@ class DivergenceBounds:
 
 
 @njit(cache=True)
-def _first_violation(x, bound):
-    """Index of the first entry of x that is non-finite or beyond its bound, -1 if none."""
+def _store_checked(X, k, x, bound):
+    """Store ``x`` as row k of X if every entry is finite and within its bound.
+
+    Returns the index of the first offending entry (row k is then left as it
+    was), or -1 when the row was stored.
+    """
     for i in range(x.shape[0]):
         if not abs(x[i]) <= bound[i]:
             return i
+    for i in range(x.shape[0]):
+        X[k, i] = x[i]
     return -1
 
 
@@ -207,6 +213,7 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
             raise StateError(f"x0 must be {nx} finite numbers (q, v, I), got shape {x.shape}")
 
     X = np.full((steps + 1, nx), np.nan)
+    X[0] = x
     U = np.full((steps + 1, n), np.nan)
     W = np.zeros((steps + 1, 2))
     state = controller.initial_state()
@@ -214,15 +221,16 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
     every = max(1, (steps + 1) // 100)
     u = np.zeros(n)
     w = (0.0, 0.0)
+    t_list = ts.tolist()                     # Python floats: cheaper arithmetic in the hot loop
+    refs = list(zip(Qd, Vd, Ad))             # row views, made once
     t0 = time.perf_counter()
     k = 0
     try:
         for k in range(steps + 1):
-            t = ts[k]
+            t = t_list[k]
             if k % m == 0:
-                u, state = controller.update(t, x, (Qd[k], Vd[k], Ad[k]), state, T)
+                u, state = controller.update(t, x, refs[k], state, T)
                 w = controller.weight_norms(state)
-            X[k] = x
             U[k] = u
             W[k] = w
             if progress is not None and k % every == 0:
@@ -235,10 +243,10 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
                 status, last = "diverged", k
                 message = f"diverged in the step from t = {t:.6g} s: {str(exc).split('; x = ')[0]}"
                 break
-            i = _first_violation(xn, bvec)
+            i = _store_checked(X, k + 1, xn, bvec)
             if i >= 0:
                 status, last = "diverged", k
-                message = f"diverged at t = {ts[k + 1]:.6g} s: {_quantity(i, n, xn, bvec)}"
+                message = f"diverged at t = {t_list[k + 1]:.6g} s: {_quantity(i, n, xn, bvec)}"
                 break
             x = xn
     except KeyboardInterrupt:
@@ -263,7 +271,7 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
 def _results(plant, X, U, W, ts, Qd, Vd, Pd, label, meta) -> Results:
     n = plant.n
     Q = X[:, :n]
-    P = plant.arm.ee_positions(Q) if len(Q) else np.zeros((0, 3))
+    P = plant.ee_positions(Q) if len(Q) else np.zeros((0, 3))
     if isinstance(plant.disturbance, _TabulatedDisturbance) and len(ts):
         D = plant.disturbance.table[0:2 * len(ts) - 1:2].copy()
     elif plant.disturbance is not None and len(ts):

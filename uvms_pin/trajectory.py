@@ -532,6 +532,11 @@ class JointReference:
             Time-major joint positions, velocities, accelerations.
         """
         ts, _ = _as_times(ts)
+        key = (ts.shape[0], hash(ts.tobytes()))
+        cache = self.__dict__.setdefault("_sample_cache", {})
+        hit = cache.get(key)
+        if hit is not None and np.array_equal(hit[0], ts):   # a pure function of ts: reuse it
+            return hit[1].copy(), hit[2].copy(), hit[3].copy()
         Q = self.positions(ts)
         Vp = self.path.velocity(ts)
         Ap = self.path.acceleration(ts)
@@ -539,6 +544,9 @@ class JointReference:
         A = np.empty_like(Q)
         for k in range(ts.shape[0]):
             V[k], A[k] = self._rates(Q[k], Vp[k], Ap[k])
+        if len(cache) >= 4:                                    # keep the few grids in use
+            cache.pop(next(iter(cache)))
+        cache[key] = (ts.copy(), Q.copy(), V.copy(), A.copy())
         return Q, V, A
 
     @classmethod
