@@ -3,14 +3,26 @@
 Quick start::
 
     import uvms_pin as up
-    arm = up.load_arm()                 # the paper's 3-link arm (MODEL.md 1)
-    plant = up.Plant(arm)               # water, DC motors, still current
-    x = plant.state(q=[0, -0.5, 1.0])
-    x1 = up.rk4_step(plant, 0.0, x, u=[0, 0, 0], dt=1e-3)
+    arm = up.load_arm()                          # the paper's 3-link arm (MODEL.md 1)
+    plant = up.Plant(arm, disturbance=up.paper_disturbance())
+    ref = up.JointReference.from_helix(arm)      # the paper's helix, elbow up
+    res = up.simulate(plant, up.NFTSMController(), ref)
+    print(up.metrics.rmse(res))                  # end-effector RMSE in x, y, z (m)
+
+The model: :mod:`uvms_pin.model`, :mod:`uvms_pin.hydro`, :mod:`uvms_pin.motor`,
+:mod:`uvms_pin.plant`; control: :mod:`uvms_pin.controllers`,
+:mod:`uvms_pin.trajectory`, :mod:`uvms_pin.disturbance`; runs:
+:mod:`uvms_pin.simulate`, :mod:`uvms_pin.results`, :mod:`uvms_pin.metrics`;
+leaves: :mod:`uvms_pin.plotting`, :mod:`uvms_pin.viz` (Meshcat, optional).
 """
 
 from __future__ import annotations
 
+from . import metrics, results
+from .controllers import (FullNominal, NFTSMController, NNController, NoNominal, PDController,
+                          RigidNominal)
+from .disturbance import (BandLimitedNoise, HalfSine, Pulse, Sinusoid, Step, Sum, Zero,
+                          disturbance_from_dict, paper_disturbance)
 from .errors import (GeometryError, ModelError, ModelFileNotFoundError, OptionalDependencyError,
                      ParameterError, SimulationDiverged, SimulationInterrupted, StateError,
                      StepSizeError, UvmsError)
@@ -21,5 +33,32 @@ from .integrators import STEPPERS, rk4_step, semi_implicit_euler_step
 from .model import ArmModel, Cylinder, LinkCylinder, default_urdf_path, example_robot_urdf, load_arm
 from .motor import MotorParams
 from .plant import Plant
+from .rbf import RBFLayer
+from .results import Results
+from .simulate import DivergenceBounds, compare, simulate
+from .trajectory import Helix, JointReference
 
 __version__ = "0.1.0"
+
+__all__ = [
+    # model
+    "ArmModel", "Cylinder", "LinkCylinder", "load_arm", "default_urdf_path", "example_robot_urdf",
+    # water
+    "HydroParams", "HydroCoefficients", "HydroModel", "HydroTerms", "added_mass_matrix", "reference_terms",
+    "CurrentField", "NoCurrent", "UniformCurrent", "OscillatingCurrent", "DepthProfileCurrent",
+    "FunctionCurrent",
+    # motors, plant, integrators
+    "MotorParams", "Plant", "rk4_step", "semi_implicit_euler_step", "STEPPERS",
+    # control
+    "PDController", "NNController", "NFTSMController", "NoNominal", "RigidNominal", "FullNominal",
+    "RBFLayer", "Helix", "JointReference",
+    "Pulse", "Step", "HalfSine", "Sinusoid", "BandLimitedNoise", "Zero", "Sum", "paper_disturbance",
+    "disturbance_from_dict",
+    # runs
+    "simulate", "compare", "DivergenceBounds", "Results", "metrics", "results",
+    # errors
+    "UvmsError", "ModelError", "ModelFileNotFoundError", "GeometryError", "ParameterError",
+    "StepSizeError", "StateError", "SimulationDiverged", "SimulationInterrupted",
+    "OptionalDependencyError",
+    "__version__",
+]

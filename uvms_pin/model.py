@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Mapping
@@ -28,7 +28,7 @@ from typing import Mapping
 import numpy as np
 import pinocchio as pin
 
-from .errors import GeometryError, ModelError, ModelFileNotFoundError, ParameterError, StateError
+from .errors import ModelError, ModelFileNotFoundError, ParameterError, StateError
 
 __all__ = ["Cylinder", "LinkCylinder", "ArmModel", "load_arm", "default_urdf_path", "example_robot_urdf"]
 
