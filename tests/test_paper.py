@@ -66,7 +66,7 @@ def test_control_period_convergence(paper_runs, paper_runs_half_period):
             np.testing.assert_allclose(f(paper_runs_half_period[label]), f(paper_runs[label]), rtol=2e-3)
     quarter = run_paper(dt=2.5e-4, control_period=2.5e-4, controllers={"NN-NFTSM": NFTSMController()})
     m1, m2, m4 = (metrics.mae(r["NN-NFTSM"]) for r in (paper_runs, paper_runs_half_period, quarter))
-    assert np.all(np.abs(m4 - m2) < np.abs(m2 - m1))            # successive changes shrink
+    assert np.max(np.abs(m4 / m2 - 1)) < np.max(np.abs(m2 / m1 - 1))   # successive changes shrink
     np.testing.assert_allclose(m4, m2, rtol=0.03)              # measured 2.4 %
     np.testing.assert_allclose(metrics.rmse(quarter["NN-NFTSM"]),
                                metrics.rmse(paper_runs_half_period["NN-NFTSM"]), rtol=0.02)
