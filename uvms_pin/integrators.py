@@ -46,6 +46,8 @@ def rk4_step(system, t: float, x: np.ndarray, u: np.ndarray, dt: float, delta=No
         Held over the step.
     dt : float
         Step (s); checked by ``system.check_step`` (non-positive or too large raises StepSizeError).
+    delta : array (n,), optional
+        Extra disturbance passed to every derivative call (added to the plant's own profile).
 
     Returns
     -------
