@@ -67,3 +67,34 @@ class SimulationInterrupted(UvmsError, KeyboardInterrupt):
 
 class OptionalDependencyError(UvmsError, ImportError):
     """An optional extra (meshcat, distributed, ...) is needed and not installed."""
+
+
+class ScenarioError(ParameterError):
+    """A scenario (file, dict or ``--set`` override) is invalid: unknown key, wrong type, value out of
+    range, or a file it names does not exist. The message starts with the dotted key at fault
+    (``controllers.NN-NFTSM.gamma2``) and says what would be valid.
+
+    Attributes
+    ----------
+    key : str
+        Dotted path of the offending entry (``""`` for the scenario as a whole).
+    """
+
+    def __init__(self, message: str, *, key: str = ""):
+        super().__init__(message)
+        self.key = key
+
+
+class CampaignInterrupted(UvmsError, KeyboardInterrupt):
+    """A campaign was interrupted (Ctrl-C). The samples finished so far are kept.
+
+    Attributes
+    ----------
+    result : uvms_pin.campaign.CampaignResult or None
+        The report of the finished samples (their files stay in the output folder,
+        so that ``resume`` completes the rest).
+    """
+
+    def __init__(self, message: str, *, result=None):
+        super().__init__(message)
+        self.result = result

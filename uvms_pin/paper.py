@@ -11,38 +11,52 @@
 The controllers' nominal model is a *separate* copy of the rigid arm in air,
 loaded from the URDF by the controllers' side: they never see the plant's
 objects or its hydrodynamic parameters.
+
+Every number comes from :meth:`uvms_pin.scenario.Scenario.paper` (itself read
+from the library's defaults), so ``uvms-pin compare
+examples/scenarios/paper.toml`` and :func:`run_paper` give identical metrics.
 """
 
 from __future__ import annotations
 
-from .controllers import NFTSMController, NNController, PDController, RigidNominal
-from .disturbance import paper_disturbance
+from .controllers import NFTSMController, NNController, RigidNominal
 from .hydro import HydroParams
 from .model import load_arm
 from .motor import MotorParams
 from .plant import Plant
+from .scenario import Scenario
 from .simulate import compare
 from .trajectory import Helix, JointReference
 
-__all__ = ["paper_plant", "paper_reference", "paper_controllers", "ablation_controllers", "run_paper",
-           "PAPER_LABELS"]
+__all__ = ["paper_scenario", "paper_plant", "paper_reference", "paper_controllers", "ablation_controllers",
+           "run_paper", "PAPER_LABELS"]
 
 #: The order in which the paper's controllers are compared.
 PAPER_LABELS = ("PD", "NN", "NN-NFTSM")
 
 
+def paper_scenario() -> Scenario:
+    """The paper's scenario, :meth:`uvms_pin.scenario.Scenario.paper` (the one source of these defaults;
+    ``examples/scenarios/paper.toml`` is it written out)."""
+    return Scenario.paper()
+
+
 def paper_plant(arm=None, *, hydro: HydroParams | None = None, motors: MotorParams | None = None,
                 disturbance="paper") -> Plant:
-    """The plant of the paper's simulation (MODEL.md 1-3)."""
-    arm = load_arm() if arm is None else arm
-    dist = paper_disturbance(arm.n) if isinstance(disturbance, str) and disturbance == "paper" else disturbance
-    return Plant(arm, motors=MotorParams(n=arm.n) if motors is None else motors,
-                 hydro=HydroParams() if hydro is None else hydro, disturbance=dist)
+    """The plant of the paper's simulation (MODEL.md 1-3); each argument replaces one part."""
+    sc = paper_scenario()
+    arm = sc.build_arm() if arm is None else arm
+    dist = sc.build_disturbance(arm.n) if isinstance(disturbance, str) and disturbance == "paper" else disturbance
+    return Plant(arm, motors=sc.build_motors(arm.n) if motors is None else motors,
+                 hydro=sc.build_hydro() if hydro is None else hydro, disturbance=dist)
 
 
 def paper_reference(arm=None, helix: Helix | None = None) -> JointReference:
     """Joint references of the paper's helix (MODEL.md 4)."""
-    return JointReference.from_helix(load_arm() if arm is None else arm, Helix() if helix is None else helix)
+    sc = paper_scenario()
+    if helix is None:
+        return sc.build_reference(arm)
+    return JointReference.from_helix(load_arm() if arm is None else arm, helix)
 
 
 def paper_controllers(nominal=None) -> dict:
@@ -51,11 +65,10 @@ def paper_controllers(nominal=None) -> dict:
     Parameters
     ----------
     nominal : nominal model, optional
-        For the two NN controllers; default: the rigid arm in air, loaded afresh.
+        For the two NN controllers; default: each gets the rigid arm in air, loaded afresh.
     """
-    nominal = RigidNominal(load_arm()) if nominal is None else nominal
-    return {"PD": PDController(), "NN": NNController(nominal=nominal),
-            "NN-NFTSM": NFTSMController(nominal=nominal)}
+    sc = paper_scenario()
+    return {label: sc.build_controller(label, nominal=nominal) for label in PAPER_LABELS}
 
 
 def ablation_controllers(nominal=None) -> dict:

@@ -249,7 +249,10 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
                 message = f"diverged at t = {t_list[k + 1]:.6g} s: {_quantity(i, n, xn, bvec)}"
                 break
             x = xn
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:
+        # Ctrl-C that lands inside compiled code surfaces as a SystemError caused by KeyboardInterrupt
+        if isinstance(exc, SystemError) and not isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
+            raise
         status, last = "interrupted", k - 1
         message = f"interrupted at t = {ts[max(k - 1, 0)]:.6g} s"
     if progress is not None and status == "complete":
