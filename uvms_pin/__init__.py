@@ -35,6 +35,7 @@ from .motor import MotorParams
 from .plant import Plant
 from .rbf import RBFLayer
 from .results import Results
+from .scenario import Scenario
 from .simulate import DivergenceBounds, compare, simulate
 from .trajectory import Helix, JointReference
 
@@ -55,7 +56,7 @@ __all__ = [
     "Pulse", "Step", "HalfSine", "Sinusoid", "BandLimitedNoise", "Zero", "Sum", "paper_disturbance",
     "disturbance_from_dict",
     # runs
-    "simulate", "compare", "DivergenceBounds", "Results", "metrics", "results",
+    "simulate", "compare", "DivergenceBounds", "Results", "Scenario", "metrics", "results",
     # errors
     "UvmsError", "ModelError", "ModelFileNotFoundError", "GeometryError", "ParameterError",
     "StepSizeError", "StateError", "SimulationDiverged", "SimulationInterrupted",
