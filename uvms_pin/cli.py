@@ -181,13 +181,9 @@ _INTERRUPTS = _Interrupts()
 
 def _is_interrupt(exc: BaseException) -> bool:
     """A KeyboardInterrupt, or an error raised because one hit compiled code."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
-            return True
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return False
+    from .errors import caused_by_interrupt
+
+    return caused_by_interrupt(exc)
 
 
 # ----------------------------------------------------------------------------- messages

@@ -8,6 +8,22 @@ so that generic ``except ValueError`` handlers keep working.
 from __future__ import annotations
 
 
+def caused_by_interrupt(exc: BaseException | None) -> bool:
+    """True if ``exc`` is a KeyboardInterrupt or was raised because of one.
+
+    Ctrl-C that lands while compiled (numba) code runs surfaces as another
+    error (a SystemError) whose cause or context chain holds the
+    KeyboardInterrupt; callers treat those as interruptions, never as failures.
+    """
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 class UvmsError(Exception):
     """Base class of every error uvms_pin raises on purpose."""
 

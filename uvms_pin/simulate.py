@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .errors import ParameterError, SimulationDiverged, SimulationInterrupted, StateError
+from .errors import (ParameterError, SimulationDiverged, SimulationInterrupted, StateError,
+                     caused_by_interrupt)
 from .integrators import STEPPERS
 from .results import Results
 
@@ -251,7 +252,7 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
             x = xn
     except (KeyboardInterrupt, SystemError) as exc:
         # Ctrl-C that lands inside compiled code surfaces as a SystemError caused by KeyboardInterrupt
-        if isinstance(exc, SystemError) and not isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
+        if not caused_by_interrupt(exc):
             raise
         status, last = "interrupted", k - 1
         message = f"interrupted at t = {ts[max(k - 1, 0)]:.6g} s"
