@@ -219,6 +219,16 @@ def strip_points_world(q, F, IC):
     return out
 
 
+@njit(cache=True, inline="always")
+def _add_JT_w(J, k, w, out):
+    """``out += J[k]^T w``: the generalized force of a wrench w on body k (MODEL.md 2.1)."""
+    for r in range(out.shape[0]):
+        s = 0.0
+        for i in range(6):
+            s += J[k, i, r] * w[i]
+        out[r] += s
+
+
 @njit(cache=True)
 def hydro_terms(q, v, F, IC, uc):
     """``M_A (n, n), h_A (n,), tau_D (n,), G_B (n,)`` and drag wrenches (nb, 6) (MODEL.md 2.1)."""
@@ -308,22 +318,14 @@ def hydro_terms(q, v, F, IC, uc):
             h[3] += rw1 * m5 - rw2 * m4 + r1 * m2 - r2 * m1
             h[4] += rw2 * m3 - rw0 * m5 + r2 * m0 - r0 * m2
             h[5] += rw0 * m4 - rw1 * m3 + r0 * m1 - r1 * m0
-            for r in range(n):
-                s = 0.0
-                for i in range(6):
-                    s += J[k, i, r] * h[i]
-                hA[r] += s
+            _add_JT_w(J, k, h, hA)
         # ---- buoyancy: f = R^T (-rho V g) at c
         if flags & FLAG_BUOYANCY:
             fb0 = -rho * Vol * (oR[k, 0, 0] * g0 + oR[k, 1, 0] * g1 + oR[k, 2, 0] * g2)
             fb1 = -rho * Vol * (oR[k, 0, 1] * g0 + oR[k, 1, 1] * g1 + oR[k, 2, 1] * g2)
             fb2 = -rho * Vol * (oR[k, 0, 2] * g0 + oR[k, 1, 2] * g1 + oR[k, 2, 2] * g2)
-            wb = (fb0, fb1, fb2, c1 * fb2 - c2 * fb1, c2 * fb0 - c0 * fb2, c0 * fb1 - c1 * fb0)
-            for r in range(n):
-                s = 0.0
-                for i in range(6):
-                    s += J[k, i, r] * wb[i]
-                GB[r] += s
+            wb = np.array((fb0, fb1, fb2, c1 * fb2 - c2 * fb1, c2 * fb0 - c0 * fb2, c0 * fb1 - c1 * fb0))
+            _add_JT_w(J, k, wb, GB)
         # ---- strip drag on the velocity relative to the current
         if flags & FLAG_DRAG:
             kn = 0.5 * rho * Cdn * D
@@ -365,11 +367,7 @@ def hydro_terms(q, v, F, IC, uc):
                 f6[5] += p0_ * fy - p1_ * fx
             for i in range(6):
                 wD[b, i] = f6[i]
-            for r in range(n):
-                s = 0.0
-                for i in range(6):
-                    s += J[k, i, r] * f6[i]
-                tD[r] += s
+            _add_JT_w(J, k, f6, tD)
     for r in range(n):
         for c in range(r):
             m = 0.5 * (MA[r, c] + MA[c, r])

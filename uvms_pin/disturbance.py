@@ -156,6 +156,15 @@ class _Profile:
         """Values on the selected joints, (N, len(joints))."""
         raise NotImplementedError
 
+    def _check_joints(self, *per_joint: str) -> str:
+        """Validate ``joints`` and ``n``, then each named per-joint field; returns the class name."""
+        c = type(self).__name__
+        _set(self, "joints", _joints(c, self.joints, self.n))
+        _set(self, "n", int(self.n))
+        for name in per_joint:
+            _set(self, name, _per_joint(c, name, getattr(self, name), len(self.joints)))
+        return c
+
     def _weights(self) -> np.ndarray:
         """The magnitude broadcast over the selected joints, (len(joints),)."""
         return np.broadcast_to(np.asarray(self.magnitude, dtype=float), (len(self.joints),))
@@ -185,6 +194,15 @@ class _Profile:
         return NotImplemented
 
 
+class _Windowed:
+    """Profiles that live on ``[start, start + duration)``."""
+
+    @property
+    def stop(self) -> float:
+        """End of the window ``start + duration`` (s), excluded."""
+        return self.start + self.duration
+
+
 def _terms(p) -> tuple:
     return p.terms if isinstance(p, Sum) else (p,)
 
@@ -197,7 +215,7 @@ def _window(ts: np.ndarray, start: float, stop: float) -> np.ndarray:
 # -- profiles ------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class Pulse(_Profile):
+class Pulse(_Windowed, _Profile):
     """A rectangular pulse: ``magnitude`` on ``[start, start + duration)``, zero elsewhere.
 
     Attributes
@@ -223,18 +241,10 @@ class Pulse(_Profile):
     kind = "pulse"
 
     def __post_init__(self):
-        c = type(self).__name__
-        _set(self, "joints", _joints(c, self.joints, self.n))
-        _set(self, "n", int(self.n))
-        _set(self, "magnitude", _per_joint(c, "magnitude", self.magnitude, len(self.joints)))
+        c = self._check_joints("magnitude")
         _set(self, "start", _finite(c, "start", self.start))
         _set(self, "duration", _finite(c, "duration", self.duration, lo=0.0,
                                        fix="give the pulse length in seconds"))
-
-    @property
-    def stop(self) -> float:
-        """End of the pulse ``start + duration`` (s), excluded."""
-        return self.start + self.duration
 
     def _selected(self, ts):
         on = _window(ts, self.start, self.stop)
@@ -268,10 +278,7 @@ class Step(_Profile):
     kind = "step"
 
     def __post_init__(self):
-        c = type(self).__name__
-        _set(self, "joints", _joints(c, self.joints, self.n))
-        _set(self, "n", int(self.n))
-        _set(self, "magnitude", _per_joint(c, "magnitude", self.magnitude, len(self.joints)))
+        c = self._check_joints("magnitude")
         _set(self, "start", _finite(c, "start", self.start))
 
     def _selected(self, ts):
@@ -283,7 +290,7 @@ class Step(_Profile):
 
 
 @dataclass(frozen=True)
-class HalfSine(_Profile):
+class HalfSine(_Windowed, _Profile):
     """A half-sine bump: ``magnitude sin(pi (t - start) / duration)`` on ``[start, start + duration)``.
 
     Continuous, with kinks at both ends (the impulse of a wave slap or a push).
@@ -312,18 +319,10 @@ class HalfSine(_Profile):
     kind = "half_sine"
 
     def __post_init__(self):
-        c = type(self).__name__
-        _set(self, "joints", _joints(c, self.joints, self.n))
-        _set(self, "n", int(self.n))
-        _set(self, "magnitude", _per_joint(c, "magnitude", self.magnitude, len(self.joints)))
+        c = self._check_joints("magnitude")
         _set(self, "start", _finite(c, "start", self.start))
         _set(self, "duration", _finite(c, "duration", self.duration, lo=0.0, strict=True,
                                        fix="give the bump length in seconds"))
-
-    @property
-    def stop(self) -> float:
-        """End of the bump (s)."""
-        return self.start + self.duration
 
     def _selected(self, ts):
         on = _window(ts, self.start, self.stop)
@@ -364,12 +363,7 @@ class Sinusoid(_Profile):
     kind = "sinusoid"
 
     def __post_init__(self):
-        c = type(self).__name__
-        _set(self, "joints", _joints(c, self.joints, self.n))
-        _set(self, "n", int(self.n))
-        k = len(self.joints)
-        _set(self, "amplitude", _per_joint(c, "amplitude", self.amplitude, k))
-        _set(self, "offset", _per_joint(c, "offset", self.offset, k))
+        c = self._check_joints("amplitude", "offset")
         _set(self, "frequency", _finite(c, "frequency", self.frequency, lo=0.0,
                                         fix="give the wave frequency in Hz"))
         _set(self, "phase", _finite(c, "phase", self.phase))
@@ -383,7 +377,7 @@ class Sinusoid(_Profile):
 
 
 @dataclass(frozen=True)
-class BandLimitedNoise(_Profile):
+class BandLimitedNoise(_Windowed, _Profile):
     """Seeded band-limited noise on ``[start, start + duration)``, zero elsewhere.
 
     A random-phase multisine: on each selected joint,
@@ -425,9 +419,7 @@ class BandLimitedNoise(_Profile):
     kind = "band_limited_noise"
 
     def __post_init__(self):
-        c = type(self).__name__
-        _set(self, "joints", _joints(c, self.joints, self.n))
-        _set(self, "n", int(self.n))
+        c = self._check_joints()
         _set(self, "std", _per_joint(c, "std", self.std, len(self.joints), lo=0.0))
         _set(self, "cutoff", _finite(c, "cutoff", self.cutoff, lo=0.0, strict=True,
                                      fix="give the band edge in Hz"))
@@ -442,11 +434,6 @@ class BandLimitedNoise(_Profile):
                 f"{c}: cutoff * duration = {self.cutoff * self.duration:g} < 1 leaves no frequency "
                 f"k / duration in (0, cutoff]; raise cutoff above {1.0 / self.duration:g} Hz or "
                 "lengthen the duration")
-
-    @property
-    def stop(self) -> float:
-        """End of the window (s)."""
-        return self.start + self.duration
 
     @cached_property
     def frequencies(self) -> np.ndarray:

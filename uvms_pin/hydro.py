@@ -32,6 +32,7 @@ from typing import Callable, Mapping, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ._checks import check_number
 from .errors import GeometryError, ParameterError
 
 __all__ = [
@@ -41,18 +42,7 @@ __all__ = [
 ]
 
 
-def _finite(name: str, value, *, positive=False, nonneg=False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
-    if positive and x <= 0:
-        raise ParameterError(f"{name} must be > 0, got {value!r}")
-    if nonneg and x < 0:
-        raise ParameterError(f"{name} must be >= 0, got {value!r}")
-    return x
+_finite = check_number
 
 
 def _vec3(name: str, value) -> np.ndarray:

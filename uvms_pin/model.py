@@ -28,6 +28,7 @@ from typing import Mapping
 import numpy as np
 import pinocchio as pin
 
+from ._checks import check_number
 from .errors import ModelError, ModelFileNotFoundError, ParameterError, StateError
 
 __all__ = ["Cylinder", "LinkCylinder", "ArmModel", "load_arm", "default_urdf_path", "example_robot_urdf"]
@@ -157,13 +158,7 @@ class LinkCylinder:
 
 
 def _positive(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise ParameterError(f"{name} must be positive and finite, got {value!r}")
-    return x
+    return check_number(name, value, positive=True)
 
 
 def _se3_from_origin(origin) -> pin.SE3:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ._checks import check_number
 from .errors import ParameterError, StateError
 
 __all__ = ["Helix", "JointReference", "closed_form_geometry"]
@@ -36,17 +37,7 @@ _LWA = pin.LOCAL_WORLD_ALIGNED
 
 
 def _finite(name: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"Helix.{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ParameterError(f"Helix.{name} must be finite, got {value!r}")
-    if positive and x <= 0:
-        raise ParameterError(f"Helix.{name} must be > 0, got {value!r}")
-    if nonneg and x < 0:
-        raise ParameterError(f"Helix.{name} must be >= 0, got {value!r}")
-    return x
+    return check_number(f"Helix.{name}", value, positive=positive, nonneg=nonneg)
 
 
 def _as_times(t):
