@@ -83,6 +83,15 @@ def _store_checked(X, k, x, bound):
     return -1
 
 
+@njit(cache=True)
+def _store_control(U, W, k, u, w1, w2):
+    """Row k of the voltage and weight-norm records, in one compiled call."""
+    for i in range(u.shape[0]):
+        U[k, i] = u[i]
+    W[k, 0] = w1
+    W[k, 1] = w2
+
+
 def _quantity(i: int, n: int, x: np.ndarray, bound: np.ndarray) -> str:
     names = ["q", "v", "I"]
     j = i // n
@@ -221,7 +230,7 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
     status, message, last = "complete", "", steps
     every = max(1, (steps + 1) // 100)
     u = np.zeros(n)
-    w = (0.0, 0.0)
+    w1 = w2 = 0.0
     t_list = ts.tolist()                     # Python floats: cheaper arithmetic in the hot loop
     refs = list(zip(Qd, Vd, Ad))             # row views, made once
     t0 = time.perf_counter()
@@ -231,9 +240,9 @@ def simulate(plant, controller, reference, *, duration: float | None = None, dt:
             t = t_list[k]
             if k % m == 0:
                 u, state = controller.update(t, x, refs[k], state, T)
-                w = controller.weight_norms(state)
-            U[k] = u
-            W[k] = w
+                u = np.ascontiguousarray(u, dtype=float)
+                w1, w2 = controller.weight_norms(state)
+            _store_control(U, W, k, u, float(w1), float(w2))
             if progress is not None and k % every == 0:
                 progress(k / steps if steps else 1.0)
             if k == steps:
