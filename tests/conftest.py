@@ -12,6 +12,14 @@ def arm():
 
 
 @pytest.fixture(scope="session")
+def runs(arm):
+    """Stand-in comparison runs (PD, NN, NN-NFTSM) for the viewer tests, see tests/_browser.py."""
+    from _browser import standin_runs
+
+    return standin_runs(arm)
+
+
+@pytest.fixture(scope="session")
 def plant(arm):
     return up.Plant(arm)
 

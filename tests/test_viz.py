@@ -17,19 +17,9 @@ import pytest
 from uvms_pin.errors import OptionalDependencyError, ParameterError, StateError
 from uvms_pin.model import load_arm
 
-from _browser import DISTURBANCE_T, standin_runs
+from _browser import DISTURBANCE_T
 
 viz = importlib.import_module("uvms_pin.viz")
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return load_arm()
-
-
-@pytest.fixture(scope="module")
-def runs(arm):
-    return standin_runs(arm)
 
 
 def fk(arm, q):

@@ -14,7 +14,7 @@ import shutil
 import numpy as np
 import pytest
 
-from _browser import DISTURBANCE_T, Browser, color_mask, find_chromium, standin_runs
+from _browser import DISTURBANCE_T, Browser, color_mask, find_chromium
 
 pytestmark = pytest.mark.browser
 
@@ -25,23 +25,12 @@ if CHROMIUM is None:
 pytest.importorskip("meshcat", reason="the viewer needs meshcat: pip install 'uvms-pin[viz]'")
 
 from uvms_pin import viz  # noqa: E402
-from uvms_pin.model import load_arm  # noqa: E402
 
 #: Least number of pixels of an arm's colour for the arm to count as drawn (an arm covers ~1500 px at 800x600).
 MIN_ARM_PIXELS = 500
 #: Least number of pixels of an arm's colour that must change between the two frames.
 MIN_MOVED_PIXELS = 150
 T_BEFORE, T_AFTER = 1.0, 2.0            # s: before and after the 1.7 s disturbance
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return load_arm()
-
-
-@pytest.fixture(scope="module")
-def runs(arm):
-    return standin_runs(arm)
 
 
 @pytest.fixture(scope="module")

@@ -856,27 +856,21 @@ def _backdrop(g, radius: float):
 _CLASSES: dict = {}
 
 
+def _three_class(three_type: str, base: str):
+    """A meshcat object class for a three.js type meshcat does not wrap (``Sprite``, ``SpriteMaterial``)."""
+    if three_type not in _CLASSES:
+        g = _require_meshcat().geometry
+        _CLASSES[three_type] = type(three_type, (getattr(g, base),), {"_type": three_type})
+    return _CLASSES[three_type]
+
+
 def _sprite():
     """meshcat Object subclass for a three.js Sprite (always faces the camera)."""
-    if "sprite" not in _CLASSES:
-        g = _require_meshcat().geometry
-
-        class Sprite(g.Object):
-            _type = "Sprite"
-
-        _CLASSES["sprite"] = Sprite
-    return _CLASSES["sprite"]
+    return _three_class("Sprite", "Object")
 
 
 def _sprite_material():
-    if "sprite_material" not in _CLASSES:
-        g = _require_meshcat().geometry
-
-        class SpriteMaterial(g.GenericMaterial):
-            _type = "SpriteMaterial"
-
-        _CLASSES["sprite_material"] = SpriteMaterial
-    return _CLASSES["sprite_material"]
+    return _three_class("SpriteMaterial", "GenericMaterial")
 
 
 # ---------------------------------------------------------------------------
