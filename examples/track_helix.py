@@ -52,23 +52,24 @@ def run(controllers: dict, plant, reference, dt: float, control_period):
     return results
 
 
-def update_readme(table: str, figure: Path) -> None:
-    """Put the generated table and figure between the README's markers."""
+def update_readme(section: str, table: str, figure: Path | None = None) -> None:
+    """Put a generated table (and figure) between the README's ``track_helix:<section>`` markers."""
     readme = ROOT / "README.md"
     text = readme.read_text()
-    start, end = "<!-- track_helix:table:start -->", "<!-- track_helix:table:end -->"
+    start, end = f"<!-- track_helix:{section}:start -->", f"<!-- track_helix:{section}:end -->"
     if start not in text or end not in text:
-        print("README.md has no track_helix markers; not updated")
+        print(f"README.md has no track_helix:{section} markers; not updated")
         return
-    docs = ROOT / "docs"
-    docs.mkdir(exist_ok=True)
-    target = docs / figure.name
-    target.write_bytes(figure.read_bytes())
-    block = f"{start}\n```text\n{table}\n```\n\n![{figure.stem}](docs/{figure.name})\n{end}"
+    block = f"{start}\n```text\n{table}\n```\n"
+    if figure is not None:
+        docs = ROOT / "docs"
+        docs.mkdir(exist_ok=True)
+        (docs / figure.name).write_bytes(figure.read_bytes())
+        block += f"\n![{figure.stem}](docs/{figure.name})\n"
     head, rest = text.split(start, 1)
     tail = rest.split(end, 1)[1]
-    readme.write_text(head + block + tail)
-    print(f"README.md updated with the table and docs/{figure.name}")
+    readme.write_text(head + block + end + tail)
+    print(f"README.md: {section} updated")
 
 
 def main(argv=None) -> int:
@@ -116,6 +117,8 @@ def main(argv=None) -> int:
         print("\nAblation of NN-NFTSM (whole run):")
         print(abl_table)
         _atomic_write(out / "ablation.txt", lambda f: f.write((abl_table + "\n").encode()))
+        if args.update_readme:
+            update_readme("ablation", abl_table)
 
     if not args.no_figures:
         from uvms_pin.plotting import paper_figures
@@ -123,7 +126,7 @@ def main(argv=None) -> int:
         paths = paper_figures(results, out)
         print(f"\n{len(paths)} figures in {out}/")
         if args.update_readme:
-            update_readme(table, out / "fig5_tracking_error.png")
+            update_readme("table", table, out / "fig5_tracking_error.png")
 
     from uvms_pin import viz
 

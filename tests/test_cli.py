@@ -220,7 +220,7 @@ def test_diverging_run_saves_what_exists_and_exits_3(short_toml, tmp_path):
     assert Results.load(out / "pd.npz").status == "complete"
     saved = json.loads((out / "metrics.json").read_text())
     assert saved["NN-NFTSM"] == as_json(metrics.summarize(res)) and saved["NN-NFTSM"]["status"] == "diverged"
-    assert "NN-NFTSM (diverged)" in (out / "table.txt").read_text()
+    assert "NN-NFTSM (diverged at" in (out / "table.txt").read_text()
     run = json.loads((out / "run.json").read_text())
     assert (run["status"], run["exit_status"]) == ("diverged", 3)
     assert run["controllers"]["NN-NFTSM"]["message"] == res.message
@@ -274,7 +274,7 @@ def test_ctrl_c_saves_the_partial_run_and_exits_130(tmp_path):
     assert run["status"] == "interrupted" and run["exit_status"] == 130
     assert run["controllers"]["PD"]["status"] == "not run" and not (out / "pd.npz").exists()
     assert json.loads((out / "metrics.json").read_text())["NN-NFTSM"] == as_json(metrics.summarize(res))
-    assert "NN-NFTSM (interrupted)" in (out / "table.txt").read_text()
+    assert "NN-NFTSM (interrupted at" in (out / "table.txt").read_text()
     assert no_temporaries(out)
 
 

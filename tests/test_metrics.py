@@ -150,10 +150,13 @@ def test_comparison_table():
     assert "MAE x (mm)" in lines[0] and "RMSE z (mm)" in lines[0] and "peak |u| (V)" in lines[0]
     assert lines[2].split()[:7] == ["PD", "2.000", "1.000", "0.500", "2.000", "1.000", "0.500"]
     assert lines[2].split()[7:] == ["10.00", "100.00"]       # 10 V * 1 A * 10 s
-    assert lines[3].startswith("NN-NFTSM (diverged)")
+    assert lines[3].startswith(f"NN-NFTSM (diverged at {T[-1]:.3f} s)")
     assert "-30.00" in lines[3]
     assert "0.002" in comparison_table({"PD": pd}, unit="m").splitlines()[2]
     assert "2000.000" in comparison_table({"PD": pd}, unit="um").splitlines()[2]
+    one = run(T[:1], ee_err=[0.0, 0.0, 0.0], u=[1e9, 0.0, 0.0], status="diverged")
+    row = comparison_table({"FTSM": one}).splitlines()[2].split()
+    assert row[:5] == ["FTSM", "(diverged", "at", "0.000", "s)"] and row[5:11] == ["-"] * 6  # no statistics
     with pytest.raises(ParameterError, match="unit"):
         comparison_table({"PD": pd}, unit="inch")
     with pytest.raises(ParameterError):

@@ -166,9 +166,15 @@ def comparison_table(results: dict, unit: str = "mm", *, t_from=None, t_to=None)
     rows = []
     for label, res in results.items():
         s = summarize(res, t_from=t_from, t_to=t_to)
-        name = str(label) if s["status"] == "complete" else f"{label} ({s['status']})"
+        name = str(label)
+        if s["status"] != "complete":
+            name += f" ({s['status']} at {float(res.t[-1]) if len(res) else 0.0:.3f} s)"
         errs = [s[f"{k}_{a}"] * scale for k in ("mae", "rmse") for a in "xyz"]
-        rows.append([name] + [_fmt(x, 3) for x in errs] + [_fmt(s["peak_voltage"], 2), _fmt(s["energy"], 2)])
+        if len(res) < 2:       # nothing but the initial sample: no error statistics to speak of
+            rows.append([name] + ["-"] * 6 + [_fmt(s["peak_voltage"], 2), "-"])
+        else:
+            rows.append([name] + [_fmt(x, 3) for x in errs]
+                        + [_fmt(s["peak_voltage"], 2), _fmt(s["energy"], 2)])
     widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
 
     def line(cells):
