@@ -233,3 +233,15 @@ def test_compiled_ee_positions_match_pinocchio(arm, ur5, rng):
         plant = up.Plant(a, hydro=up.HydroParams.dry())
         Q = rng.uniform(-math.pi, math.pi, (50, a.n))
         np.testing.assert_allclose(plant.ee_positions(Q), a.ee_positions(Q), atol=1e-12)
+
+
+def test_massless_joint_rejected(tmp_path):
+    text = up.default_urdf_path().read_text()
+    i = text.index("<inertial>", text.index('<link name="link3">'))
+    j = text.index("</inertial>", i) + len("</inertial>")
+    p = tmp_path / "massless.urdf"
+    p.write_text(text[:i] + text[j:])
+    arm = up.load_arm(p)
+    with pytest.raises(up.ParameterError, match="joint3.*no inertia"):
+        up.Plant(arm, hydro=up.HydroParams.dry())
+    up.Plant(arm)          # in water the added mass of link 3's cylinder gives joint 3 its inertia

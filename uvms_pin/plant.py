@@ -84,6 +84,7 @@ class Plant:
         self._data = self._model.createData()
         self._zero_n = np.zeros(n)
         self._pack()
+        self._check_inertia()
         self._max_step = self._estimate_max_step()
 
     # ------------------------------------------------------------------ constants for the kernel
@@ -156,6 +157,19 @@ class Plant:
             nb, m = pts.shape[0], pts.shape[1]
             return self.hydro_params.current.velocity(pts.reshape(nb * m, 3), t).reshape(nb, m, 3)
         return self._uc
+
+    def _check_inertia(self) -> None:
+        """Raise ParameterError if ``M + M_A`` is singular at the neutral pose (a joint moves no mass)."""
+        q0 = pin.neutral(self._model)
+        M = self.arm.mass_matrix(q0)
+        if self.hydro.nb and self.hydro_params.enabled and self.hydro_params.added_mass:
+            M = M + self.hydro_terms(q0, np.zeros(self.n)).M_A
+        if np.linalg.eigvalsh(M).min() > 1e-12 * max(1.0, np.abs(M).max()):
+            return
+        dead = [self.arm.joint_names[j] for j in range(self.n) if M[j, j] <= 1e-12]
+        raise ParameterError(
+            f"the mass matrix M + M_A is singular: joints {dead or list(self.arm.joint_names)} move no "
+            "inertia; give the links they carry a mass and inertia in the URDF")
 
     def _estimate_max_step(self) -> float:
         """Largest RK4 step kept stable by the stiffest linear mode at the neutral pose (s).
