@@ -84,8 +84,9 @@ class Plant:
         self._data = self._model.createData()
         self._zero_n = np.zeros(n)
         self._pack()
-        self._check_inertia()
-        self._max_step = self._estimate_max_step()
+        M0 = self.mass_matrix(pin.neutral(self._model))
+        self._check_inertia(M0)
+        self._max_step = self._estimate_max_step(M0)
 
     # ------------------------------------------------------------------ constants for the kernel
     def _pack(self):
@@ -158,12 +159,8 @@ class Plant:
             return self.hydro_params.current.velocity(pts.reshape(nb * m, 3), t).reshape(nb, m, 3)
         return self._uc
 
-    def _check_inertia(self) -> None:
+    def _check_inertia(self, M: np.ndarray) -> None:
         """Raise ParameterError if ``M + M_A`` is singular at the neutral pose (a joint moves no mass)."""
-        q0 = pin.neutral(self._model)
-        M = self.arm.mass_matrix(q0)
-        if self.hydro.nb and self.hydro_params.enabled and self.hydro_params.added_mass:
-            M = M + self.hydro_terms(q0, np.zeros(self.n)).M_A
         if np.linalg.eigvalsh(M).min() > 1e-12 * max(1.0, np.abs(M).max()):
             return
         dead = [self.arm.joint_names[j] for j in range(self.n) if M[j, j] <= 1e-12]
@@ -171,7 +168,7 @@ class Plant:
             f"the mass matrix M + M_A is singular: joints {dead or list(self.arm.joint_names)} move no "
             "inertia; give the links they carry a mass and inertia in the URDF")
 
-    def _estimate_max_step(self) -> float:
+    def _estimate_max_step(self, M: np.ndarray) -> float:
         """Largest RK4 step kept stable by the stiffest linear mode at the neutral pose (s).
 
         The motors' electrical pole ``R/L`` and the back-EMF coupling between
@@ -181,10 +178,6 @@ class Plant:
         if self.motors is None:
             return math.inf
         n = self.n
-        q0 = pin.neutral(self._model)
-        M = self.arm.mass_matrix(q0)
-        if self.hydro.nb and self.hydro_params.added_mass and self.hydro_params.enabled:
-            M = M + self.hydro_terms(q0, np.zeros(n)).M_A
         mot = self.motors
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.linalg.solve(M, np.diag(mot.Kme))
