@@ -23,8 +23,8 @@ import pinocchio as pin
 
 from . import _kernels as K
 from .errors import ParameterError, StateError, StepSizeError
-from .hydro import HydroModel, HydroParams, HydroTerms
-from .model import ArmModel, load_arm
+from .hydro import HydroModel, HydroParams, HydroTerms, NoCurrent
+from .model import _JOINT_KINDS, ArmModel, load_arm
 from .motor import MotorParams
 
 __all__ = ["Plant"]
@@ -92,8 +92,6 @@ class Plant:
     def _pack(self):
         arm, hm, hp = self.arm, self.hydro, self.hydro_params
         model, n = arm.model, arm.n
-        from .model import _JOINT_KINDS
-
         kind = np.zeros(n, np.int64)
         axis = np.zeros((n, 3))
         R0 = np.zeros((n, 3, 3))
@@ -130,8 +128,6 @@ class Plant:
         if mot is not None:
             flags |= K.FLAG_MOTORS
         cur = hp.current
-        from .hydro import NoCurrent
-
         self._current_mode = "none"
         if hp.enabled and nb and not isinstance(cur, NoCurrent):
             if cur.uniform:
