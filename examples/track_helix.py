@@ -106,17 +106,17 @@ def main(argv=None) -> int:
         stem = label.replace(" ", "_").replace("-", "_").lower()
         r.save(out / f"{stem}.npz")
         r.to_csv(out / f"{stem}.csv")
-    from uvms_pin.results import _atomic_write
+    from uvms_pin.results import atomic_write
 
-    _atomic_write(out / "metrics.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
-    _atomic_write(out / "table.txt", lambda f: f.write((table + "\n").encode()))
+    atomic_write(out / "metrics.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
+    atomic_write(out / "table.txt", lambda f: f.write((table + "\n").encode()))
 
     if args.ablation:
         abl = run(ablation_controllers(), plant, reference, args.dt, args.control_period)
         abl_table = metrics.comparison_table(abl)
         print("\nAblation of NN-NFTSM (whole run):")
         print(abl_table)
-        _atomic_write(out / "ablation.txt", lambda f: f.write((abl_table + "\n").encode()))
+        atomic_write(out / "ablation.txt", lambda f: f.write((abl_table + "\n").encode()))
         if args.update_readme:
             update_readme("ablation", abl_table)
 

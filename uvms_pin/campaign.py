@@ -113,7 +113,7 @@ import numpy as np
 
 from . import metrics
 from .errors import CampaignInterrupted, OptionalDependencyError, ParameterError, UvmsError, caused_by_interrupt
-from .results import _atomic_write
+from .results import atomic_write
 from .scenario import Scenario, _number, _plain, parse_value
 
 __all__ = [
@@ -1401,7 +1401,7 @@ def _boxplot(campaign: Campaign, records: list, path: Path) -> bool:
 
 
 def _write_bytes(path: Path, data: bytes) -> None:
-    _atomic_write(path, lambda f: f.write(data))
+    atomic_write(path, lambda f: f.write(data))
 
 
 def _write_report(result: CampaignResult) -> None:

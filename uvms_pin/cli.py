@@ -399,16 +399,16 @@ def _default_out(name: str) -> Path:
 
 
 def _write_json(path: Path, data) -> None:
-    from .results import _atomic_write
+    from .results import atomic_write
 
     text = json.dumps(data, indent=2)
-    _atomic_write(path, lambda f: f.write((text + "\n").encode("utf-8")))
+    atomic_write(path, lambda f: f.write((text + "\n").encode("utf-8")))
 
 
 def _write_text(path: Path, text: str) -> None:
-    from .results import _atomic_write
+    from .results import atomic_write
 
-    _atomic_write(path, lambda f: f.write(text.encode("utf-8")))
+    atomic_write(path, lambda f: f.write(text.encode("utf-8")))
 
 
 def _now() -> str:

@@ -49,12 +49,12 @@ def _shade(ax, res):
 
 
 def _save(fig, path: Path) -> Path:
-    from .results import _atomic_write
+    from .results import atomic_write
 
     def write(f):
         fig.savefig(f, dpi=110, format="png")
 
-    out = _atomic_write(path, write)
+    out = atomic_write(path, write)
     import matplotlib.pyplot as plt
 
     plt.close(fig)

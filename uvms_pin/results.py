@@ -38,7 +38,7 @@ import numpy as np
 
 from .errors import ParameterError, StateError
 
-__all__ = ["Results", "ResultsRecorder", "STATUSES", "FORMAT"]
+__all__ = ["Results", "ResultsRecorder", "atomic_write", "STATUSES", "FORMAT"]
 
 #: Allowed values of ``meta["status"]``.
 STATUSES = ("complete", "diverged", "interrupted")
@@ -71,8 +71,12 @@ def _check_meta(meta) -> dict:
     return meta
 
 
-def _atomic_write(path, write) -> Path:
-    """Call ``write(file)`` on a temporary file next to ``path``, then move it onto ``path``."""
+def atomic_write(path, write) -> Path:
+    """Call ``write(file)`` on a temporary file next to ``path``, then move it onto ``path``.
+
+    An interrupted or failed write leaves no half file: ``path`` either keeps its
+    old content or gets the whole new one. ``write`` receives a binary file.
+    """
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
@@ -213,7 +217,7 @@ class Results:
         payload["joint_names"] = np.array(self.joint_names, dtype=str).reshape(self.n)
         payload["meta"] = np.array(json.dumps(self.meta))
         payload["format"] = np.array(FORMAT)
-        return _atomic_write(path, lambda f: np.savez(f, **payload))
+        return atomic_write(path, lambda f: np.savez(f, **payload))
 
     @classmethod
     def load(cls, path) -> "Results":
@@ -262,7 +266,7 @@ class Results:
         def write(f):
             np.savetxt(f, data, fmt="%.17g", delimiter=",", header=header, comments="")
 
-        return _atomic_write(path, write)
+        return atomic_write(path, write)
 
 
 class ResultsRecorder:

@@ -85,7 +85,7 @@ from .model import Cylinder, load_arm
 from .motor import MotorParams
 from .plant import Plant
 from .rbf import RBFLayer
-from .results import _atomic_write
+from .results import atomic_write
 from .simulate import DivergenceBounds, simulate
 from .trajectory import Helix, JointReference
 
@@ -933,7 +933,7 @@ class Scenario:
         ``Scenario.from_toml(path)`` gives back an equal Scenario.
         """
         text = self.toml(comments=comments)
-        return _atomic_write(Path(path), lambda f: f.write(text.encode("utf-8")))
+        return atomic_write(Path(path), lambda f: f.write(text.encode("utf-8")))
 
     def toml(self, *, comments: bool = True) -> str:
         """The resolved scenario as TOML text (with a comment per key when ``comments``)."""
