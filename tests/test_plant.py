@@ -152,12 +152,18 @@ def test_nonpositive_cylinder_in_urdf(tmp_path):
         up.load_arm(p)
 
 
-def test_link_without_cylinder_while_hydro_on(tmp_path):
+def _urdf_without(tmp_path, link: str, tag: str):
+    """The packaged URDF with the first <tag> element of <link> removed, written to tmp_path."""
     text = up.default_urdf_path().read_text()
-    i = text.index("<collision>", text.index('<link name="link3">'))
-    j = text.index("</collision>", i) + len("</collision>")
-    p = tmp_path / "nocol.urdf"
+    i = text.index(f"<{tag}>", text.index(f'<link name="{link}">'))
+    j = text.index(f"</{tag}>", i) + len(f"</{tag}>")
+    p = tmp_path / f"{link}_without_{tag}.urdf"
     p.write_text(text[:i] + text[j:])
+    return p
+
+
+def test_link_without_cylinder_while_hydro_on(tmp_path):
+    p = _urdf_without(tmp_path, "link3", "collision")
     arm = up.load_arm(p)
     assert arm.missing_geometry == ("link3",)
     with pytest.raises(up.GeometryError, match="link3"):
@@ -236,11 +242,7 @@ def test_compiled_ee_positions_match_pinocchio(arm, ur5, rng):
 
 
 def test_massless_joint_rejected(tmp_path):
-    text = up.default_urdf_path().read_text()
-    i = text.index("<inertial>", text.index('<link name="link3">'))
-    j = text.index("</inertial>", i) + len("</inertial>")
-    p = tmp_path / "massless.urdf"
-    p.write_text(text[:i] + text[j:])
+    p = _urdf_without(tmp_path, "link3", "inertial")
     arm = up.load_arm(p)
     with pytest.raises(up.ParameterError, match="joint3.*no inertia"):
         up.Plant(arm, hydro=up.HydroParams.dry())
