@@ -55,6 +55,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
+from ._checks import check_number
 from .errors import ModelError, OptionalDependencyError, ParameterError, StateError
 from .model import ArmModel, load_arm
 
@@ -203,13 +204,7 @@ class ReplayFrames:
 
 
 def _positive_finite(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or x <= 0:
-        raise ParameterError(f"{name} must be positive and finite, got {value!r}")
-    return x
+    return check_number(name, value, positive=True)
 
 
 def _run_arrays(res, what: str = "results"):
