@@ -104,3 +104,30 @@ def test_semi_implicit_euler_loop_runs(setup):
     np.testing.assert_allclose(a.q, b.q, atol=1e-3)
     with pytest.raises(up.ParameterError, match="integrator"):
         simulate(plant, PDController(), ref, duration=0.1, integrator="euler")
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "semi_implicit_euler"])
+def test_compiled_stages_equal_the_integrators_bit_for_bit(setup, integrator):
+    """simulate steps this plant in compiled stages (uvms_pin.plant.stepper); a loop of the public
+    integrator functions, with the same controller outputs and the plant's pulse (the paper's, moved
+    into the run), gives the same states to the last bit."""
+    from uvms_pin.control.base import Measurement
+    from uvms_pin.plant.stepper import compiled_stepper
+    from uvms_pin.sim.integrators import STEPPERS
+    plant, ref = setup
+    pulse = up.Pulse(5.0, start=0.02, duration=0.03)
+    pulsed = plant.replace(disturbance=pulse)
+    res = simulate(pulsed, NFTSMController(), ref, duration=0.06, integrator=integrator)
+    assert np.any(res.delta[30] != 0) and np.all(res.delta[10] == 0)
+    assert compiled_stepper(plant, integrator, np.zeros((2, 9)), np.full(9, np.inf)) is not None
+    bound = NFTSMController().bind(plant.layout)
+    state = bound.initial_state()
+    x = res.q[0].tolist() + res.v[0].tolist() + res.z[0].tolist()
+    x = np.array(x)
+    Qd, Vd, Ad = ref.sample_many(res.t)
+    step = STEPPERS[integrator]
+    for k in range(len(res.t) - 1):
+        u, state = bound.update(res.t[k], Measurement(x[:3], x[3:6], x[6:]), (Qd[k], Vd[k], Ad[k]), state, 1e-3)
+        np.testing.assert_array_equal(u, res.u[k])
+        x = step(pulsed, res.t[k], x, u, 1e-3)
+        np.testing.assert_array_equal(x, np.concatenate([res.q[k + 1], res.v[k + 1], res.z[k + 1]]))

@@ -50,9 +50,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError, StateError
-from ..physics.thrusters import Allocator, as_curve
+from ..physics.thrusters import Allocator, ThrustCurve, as_curve
 from ..plant.plant import Plant
 from .base import ControllerBase, gain_scalar, gain_vector
+from .vehicle_kernels import pack_station, station_law
 
 __all__ = ["StationKeeping", "StationGains", "StationState", "pose_error", "attitude_error", "position_error",
            "restoring_wrench", "DEFAULT_OMEGA", "DEFAULT_KAPPA", "DEFAULT_INTEGRAL_ERROR"]
@@ -348,8 +349,10 @@ class StationKeeping(ControllerBase):
         self._Kp, self._Ki, self._Kd = np.array(g.Kp), np.array(g.Ki), np.array(g.Kd)
         self._lim = np.array(g.integral_limit)
         self._arm = slice(6, layout.nv)
+        self._zero6 = np.zeros(6)
         if self.output == "wrench":
             self.nu, self.B, self.allocator, self.curves = 6, np.eye(6), None, ()
+            self._P = pack_station(g.Kp, g.Ki, g.Kd, g.integral_limit, self.freeze_when_saturated)
             return
         thrusters = tuple(getattr(desc.vehicle, "thrusters", ()))
         if not thrusters:
@@ -364,12 +367,17 @@ class StationKeeping(ControllerBase):
         lims = np.array([c.limits for c in self.curves], dtype=float)
         self.allocator = Allocator(self.B, lims[:, 0], lims[:, 1])
         self.nu = len(thrusters)
+        compiled = all(isinstance(c, ThrustCurve) for c in self.curves)     # else the curves invert in Python
+        self._commands_in_kernel = compiled
+        self._P = pack_station(g.Kp, g.Ki, g.Kd, g.integral_limit, self.freeze_when_saturated, self.allocator.pinv,
+                               lims[:, 0], lims[:, 1], self.curves if compiled else None)
 
     # -- the law ----------------------------------------------------------------------------------
     def restoring(self, q) -> np.ndarray:
         """``g_hat(q)`` (6,) of the nominal (N, N m): see :func:`restoring_wrench`."""
         self._require_bound()
-        return restoring_wrench(self.robot, self.nominal, q, self._data)
+        G = pin.computeGeneralizedGravity(self.robot.model, self._data, q)
+        return G[:6] - self.nominal.buoyancy_forces(q)[:6]
 
     def feedforward_wrench(self, q, v, a_arm) -> np.ndarray:
         """``w_ff`` (6,): first six entries of ``rnea(q, v, [0_6; a_arm])`` of the nominal with gravity zero.
@@ -429,31 +437,27 @@ class StationKeeping(ControllerBase):
         """
         q, v, _ = meas
         q_d, v_d, a_d = ref
-        e = pose_error(q[:7], q_d[:7])
-        w = self._Kp * e + self._Ki * state.integral + self._Kd * (v_d[:6] - v[:6]) + self.restoring(q)
-        if self.feedforward:
-            w += self.feedforward_wrench(q, v, a_d[self._arm])
-        if not np.all(np.isfinite(w)):
+        w_ff = self.feedforward_wrench(q, v, a_d[self._arm]) if self.feedforward else self._zero6
+        f, u, xi, e, w = np.empty(self.nu), np.empty(self.nu), np.empty(6), np.empty(6), np.empty(6)
+        s = station_law(q, v, q_d, v_d, state.integral, self.restoring(q), w_ff, self._P, float(period), f, u, xi,
+                        e, w)
+        if s < 0.0:
             raise StateError(f"{self.label}: non-finite desired wrench {w} (check meas and ref)")
         if self.allocator is None:
-            u, s = w.copy(), 1.0
-        else:
-            f, s = self.allocator.allocate(w)
-            u = np.empty(self.nu)
+            u = f
+        elif not self._commands_in_kernel:
             for curve, ks in self._curve_groups:
                 u[ks] = curve.command(f[ks])                 # c = F^-1(f) on the monotone part
-        xi = state.integral
-        if not (self.freeze_when_saturated and s < 1.0):
-            xi = np.clip(xi + float(period) * e, -self._lim, self._lim)
-        return u, StationState(xi, e, w, float(s))
+        return u, StationState(xi, e, w, s)
 
     def signals(self, state) -> dict:
         """``{"wrench_norm" (N-ish), "thrust_scale", "position_error" (m), "attitude_error" (rad)}`` of a state.
 
         From the last update: ``|w_d|``, the allocation scale ``s`` (1: within the limits), ``|e_p|``, ``|e_R|``.
         """
-        e = state.error
-        return {"wrench_norm": float(np.linalg.norm(state.wrench)), "thrust_scale": float(state.scale),
+        e, w = state.error, state.wrench
+        return {"wrench_norm": math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2 + w[3] ** 2 + w[4] ** 2 + w[5] ** 2),
+                "thrust_scale": float(state.scale),
                 "position_error": float(math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)),
                 "attitude_error": float(math.sqrt(e[3] ** 2 + e[4] ** 2 + e[5] ** 2))}
 

@@ -23,13 +23,14 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ..errors import ParameterError, StateError
 
 __all__ = ["allocation_matrix", "ThrustCurve", "PowerThrustCurve", "ThrustPeak", "as_curve", "thrust",
            "command_for_thrust", "thrust_limits", "scale_to_limits", "Allocator", "allocate",
            "ThrusterCommands", "wrench_to_commands", "as_curves", "curve_limits", "commands_from", "frozen_array",
-           "WRENCH_AXES"]
+           "WRENCH_AXES", "poly_command", "poly_table", "poly_thrusts"]
 
 #: Names of the six entries of a body wrench, [linear; angular] (N, N m).
 WRENCH_AXES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
@@ -95,14 +96,69 @@ class ThrustPeak(NamedTuple):
     c_at_f_max: float
 
 
-def _bisect_increasing(F, f, c_lo: float, c_hi: float) -> np.ndarray:
-    """Vectorized bisection for ``F(c) = f`` on ``[c_lo, c_hi]``, F non-decreasing (64 halvings: < 1e-18)."""
-    lo, hi = np.full(np.shape(f), c_lo), np.full(np.shape(f), c_hi)
-    for _ in range(64):
-        mid = 0.5 * (lo + hi)
-        below = F(mid) < f
-        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-    return 0.5 * (lo + hi)
+@njit(cache=True)
+def poly_command(p, f, f_min, f_max, c_lo, c_hi, out):
+    """``F^-1(f)`` of the polynomial ``p`` (numpy.polyval order) on ``[c_lo, c_hi]`` where it increases, for
+    thrusts already clipped to ``[f_min, f_max]``; the limits themselves map to the ends.
+
+    Newton's method kept inside a shrinking bracket (a bisection step whenever Newton would leave it),
+    until the step is below 1e-15 or the bracket closes: about 5 iterations instead of 64 halvings.
+    """
+    for i in range(f.shape[0]):
+        fi = f[i]
+        if fi >= f_max:
+            out[i] = c_hi
+            continue
+        if fi <= f_min:
+            out[i] = c_lo
+            continue
+        lo, hi = c_lo, c_hi
+        c = 0.5 * (lo + hi)
+        for _ in range(200):
+            y = 0.0
+            dy = 0.0
+            for a in p:                      # Horner for F and F'
+                dy = dy * c + y
+                y = y * c + a
+            r = y - fi
+            if r == 0.0:
+                break
+            if r < 0.0:
+                lo = c
+            else:
+                hi = c
+            cn = c - r / dy if dy > 0.0 else 0.5 * (lo + hi)
+            if not lo < cn < hi:
+                cn = 0.5 * (lo + hi)
+            done = abs(cn - c) <= 1e-15 or hi - lo <= 1e-15
+            c = cn
+            if done:
+                break
+        out[i] = c
+
+
+def poly_table(curves) -> np.ndarray:
+    """Coefficients (n_t, m) of polynomial curves, left-padded with zeros (Horner's sums are unchanged);
+    (0, 0) unless every curve is a :class:`ThrustCurve`."""
+    if not curves or not all(isinstance(c, ThrustCurve) for c in curves):
+        return np.zeros((0, 0))
+    m = max(len(c.coefficients) for c in curves)
+    return np.array([[0.0] * (m - len(c.coefficients)) + list(c.coefficients) for c in curves], dtype=float)
+
+
+@njit(cache=True)
+def poly_thrusts(table, c, out):
+    """``F_k(c_k)`` (N) for each thruster's polynomial row of ``table`` (:func:`poly_table`), the command
+    clipped to [-1, 1] (the arithmetic of ``numpy.polyval``)."""
+    for k in range(table.shape[0]):
+        if not math.isfinite(c[k]):
+            out[k] = math.nan
+            continue
+        x = min(max(c[k], -1.0), 1.0)
+        y = 0.0
+        for a in table[k]:
+            y = y * x + a
+        out[k] = y
 
 
 def _critical_points(p: np.ndarray) -> np.ndarray:
@@ -169,6 +225,7 @@ class ThrustCurve:
             lo -= 1
         while hi < rising.size - 1 and rising[hi + 1]:
             hi += 1
+        object.__setattr__(self, "_p", np.ascontiguousarray(p, dtype=float))
         object.__setattr__(self, "c_lo", float(knots[lo]))
         object.__setattr__(self, "c_hi", float(knots[hi + 1]))
         f_lo, f_hi = self.limits
@@ -190,7 +247,11 @@ class ThrustCurve:
     @property
     def limits(self) -> tuple[float, float]:
         """``(f_min, f_max)`` (N): the thrusts at the ends of the monotone part."""
-        return float(np.polyval(self.coefficients, self.c_lo)), float(np.polyval(self.coefficients, self.c_hi))
+        lim = self.__dict__.get("_limits")
+        if lim is None:
+            lim = (float(np.polyval(self.coefficients, self.c_lo)), float(np.polyval(self.coefficients, self.c_hi)))
+            object.__setattr__(self, "_limits", lim)
+        return lim
 
     @property
     def peak(self) -> ThrustPeak:
@@ -201,16 +262,18 @@ class ThrustCurve:
     def command(self, f) -> np.ndarray:
         """The command on the monotone part giving thrust ``f`` (N, any shape); beyond the peaks, theirs.
 
-        Closed form for a linear curve; otherwise bisection to below 1e-15 in ``c`` (the inverse's own
-        accuracy is ``eps |F| / F'(c)``).
+        Closed form for a linear curve; otherwise a bracketed Newton iteration to below 1e-15 in ``c`` (the
+        inverse's own accuracy is ``eps |F| / F'(c)``).
         """
         f_min, f_max = self.limits
         f = np.clip(np.asarray(f, dtype=float), f_min, f_max)
         if len(self.coefficients) == 2:               # linear: F = a c + b, inverted in closed form
             a, b = self.coefficients
             return np.clip((f - b) / a, self.c_lo, self.c_hi)
-        c = _bisect_increasing(lambda c: np.polyval(self.coefficients, c), f, self.c_lo, self.c_hi)
-        return np.where(f >= f_max, self.c_hi, np.where(f <= f_min, self.c_lo, c))      # the peaks' own commands
+        flat = np.ascontiguousarray(f, dtype=float).ravel()
+        out = np.empty_like(flat)
+        poly_command(self._p, flat, f_min, f_max, self.c_lo, self.c_hi, out)    # the peaks get their own commands
+        return out.reshape(np.shape(f))
 
     def to_dict(self) -> dict:
         return {"coefficients": list(self.coefficients)}

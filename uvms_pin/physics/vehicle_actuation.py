@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError, StateError
-from .thrusters import (WRENCH_AXES, Allocator, ThrusterCommands, allocation_matrix, as_curves, commands_from,
+from .thrusters import (poly_table, poly_thrusts, WRENCH_AXES, Allocator, ThrusterCommands, allocation_matrix, as_curves, commands_from,
                         curve_limits, frozen_array, scale_to_limits)
 
 __all__ = ["Thrusters", "BodyWrench", "thrust_lag_rate"]
@@ -174,7 +174,14 @@ class Thrusters(_VehicleActuation):
         if last is not None and last[0] == key:
             return last[1].copy()
         c = self.applied(u)
-        f = np.array([curve.thrust(c[k]) for k, curve in enumerate(self.curves)], dtype=float)
+        table = self.__dict__.get("_poly_table")
+        if table is None:
+            table = self.__dict__["_poly_table"] = poly_table(self.curves)
+        if table.shape[0]:                 # every curve a polynomial: all thrusts in one compiled call
+            f = np.empty(self.n_t)
+            poly_thrusts(table, c, f)
+        else:
+            f = np.array([curve.thrust(c[k]) for k, curve in enumerate(self.curves)], dtype=float)
         self.__dict__["_last_thrust"] = (key, f)
         return f.copy()
 
@@ -199,8 +206,13 @@ class Thrusters(_VehicleActuation):
         return np.array([thrust_lag_rate(f_ss[k], f[k], self.time_constants[k]) for k in range(self.n_t)])
 
     def kernel_arrays(self):
-        """``(B, time_constants)`` for a compiled kernel, given :meth:`steady_thrust` once per held command."""
-        return self.B, self.time_constants
+        """``(B (6, n_t), time constants (nz,))`` for the plant's kernel, which is given
+        :meth:`kernel_input` once per held command (the thrusts are ``z`` when lagged, else that input)."""
+        return np.ascontiguousarray(self.B), np.ascontiguousarray(self.time_constants[:self.nz])
+
+    def kernel_input(self, u) -> np.ndarray:
+        """What the kernel needs of the held commands ``u`` (n_t,): the steady thrusts ``F_k(c_k)`` (N)."""
+        return self.steady_thrust(u)
 
     @cached_property
     def allocator(self) -> Allocator:
@@ -272,6 +284,14 @@ class BodyWrench(_VehicleActuation):
     def rate(self, z, v, u) -> np.ndarray:
         """No state: an empty array."""
         return np.zeros(0)
+
+    def kernel_arrays(self):
+        """``(I6, no time constants)``: the kernel applies :meth:`kernel_input` as the body wrench."""
+        return np.eye(6), np.zeros(0)
+
+    def kernel_input(self, u) -> np.ndarray:
+        """The applied wrench (6,) of the held command (:meth:`applied`)."""
+        return self.applied(u)
 
     def to_dict(self) -> dict:
         return {"limits": [None if math.isinf(x) else float(x) for x in self.limits],

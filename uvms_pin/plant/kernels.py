@@ -60,6 +60,14 @@ STATUS_NOT_PD = 2
 STATUS_BAD_RESULT = 3
 STATUS_BAD_INPUT = 4
 
+#: What each status code of the kernels means, for messages.
+STATUS_TEXT = {
+    STATUS_BAD_STATE: "the state x has non-finite entries",
+    STATUS_BAD_INPUT: "the input u or the disturbance has non-finite entries",
+    STATUS_NOT_PD: "M + M_A is not positive definite (check link masses and added-mass coefficients)",
+    STATUS_BAD_RESULT: "the state derivative overflowed (the run is diverging: reduce dt or the gains)",
+}
+
 
 @njit(cache=True, inline="always")
 def _layout(n, nb):
@@ -671,6 +679,44 @@ def xdot(x, u, Mu, nle, delta, F, IC, uc):
 
 
 @njit(cache=True)
+def xdot_vehicle(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z):
+    """:func:`xdot` of a floating vehicle's model whose vehicle actuation is ``B f`` on the free flyer's
+    rows (docs/model.md §8): ``x = (q, v, z_arm, z_vehicle)``, ``u`` the arm's inputs, ``s`` (k,) the
+    vehicle actuation's input of the held command (steady thrusts, or the applied body wrench), ``Bv``
+    (6, k), ``tau`` the thrust time constants (nz_vehicle,: the thrusts are then the state, lagged by
+    ``f' = (s - f) / tau``), ``i_z`` the index of the vehicle's first state in ``x``."""
+    nzv = x.shape[0] - i_z
+    k = Bv.shape[1]
+    n = IC[6]
+    d = delta.copy()
+    for c in range(k):
+        if not math.isfinite(s[c]):
+            out = np.full(2 * n + x.shape[0] - IC[4] - n, np.nan)
+            return out, STATUS_BAD_INPUT
+    for r in range(6):
+        acc = 0.0
+        for c in range(k):
+            acc += Bv[r, c] * (x[i_z + c] if nzv > 0 else s[c])
+        d[r] -= acc                                  # Delta is on the left-hand side
+    arm, status = xdot(x[:i_z], u, Mu, nle, d, F, IC, uc)
+    na = arm.shape[0]
+    out = np.empty(na + nzv)
+    for i in range(na):
+        out[i] = arm[i]
+    for c in range(nzv):
+        out[na + c] = (s[c] - x[i_z + c]) / tau[c]
+        if not math.isfinite(out[na + c]) and status == STATUS_OK:
+            status = STATUS_BAD_STATE if not math.isfinite(x[i_z + c]) else STATUS_BAD_RESULT
+    return out, status
+
+
+@njit(cache=True)
+def buoyancy_terms(q, zero_v, F, IC, uc):
+    """``G_B`` (nv,) alone: :func:`hydro_terms` at ``v = zero_v`` for constants whose flags keep only buoyancy."""
+    return hydro_terms(q, zero_v, F, IC, uc)[3]
+
+
+@njit(cache=True)
 def frame_positions(Q, F, IC, joint, p_frame):
     """World positions (N, 3) of a point fixed in a joint frame, for N configurations (N, nq).
 
@@ -686,3 +732,239 @@ def frame_positions(Q, F, IC, joint, p_frame):
             out[s, i] = op[joint, i] + (oR[joint, i, 0] * p_frame[0] + oR[joint, i, 1] * p_frame[1]
                                         + oR[joint, i, 2] * p_frame[2])
     return out
+
+
+# ----------------------------------------------------------------------------- compiled steps
+# A run's step buffers live in one float array ``W`` (owned by its stepper, see uvms_pin.plant.stepper):
+# ``[x (nx) | stage state (nx) | k1..k4 (4 ndx) | |x| bounds (nx) | Delta (nv)]``. ``D`` (2 steps + 3, nv)
+# is the sampled disturbance on the half-step grid (0 rows: none), ``H`` (steps + 1, nv) the disturbance
+# held over each step (0 rows: none); ``X`` (steps + 1, nx) the run's stored states.
+
+#: Status of a step whose new state left its bounds: ``STATUS_OUT_OF_BOUNDS + i`` for entry i.
+STATUS_OUT_OF_BOUNDS = 1000
+
+
+@njit(cache=True)
+def _stage_delta(d, D, H, row, k):
+    n = d.shape[0]
+    if D.shape[0] > 0 and H.shape[0] > 0:
+        for i in range(n):
+            d[i] = D[row, i] + H[k, i]
+    elif D.shape[0] > 0:
+        for i in range(n):
+            d[i] = D[row, i]
+    elif H.shape[0] > 0:
+        for i in range(n):
+            d[i] = H[k, i]
+    else:
+        for i in range(n):
+            d[i] = 0.0
+
+
+@njit(cache=True)
+def _accept(x0, xs, bnd, X, row):
+    """Store the candidate ``xs`` as the new state (and row ``row`` of X) if it is within its bounds."""
+    nx = x0.shape[0]
+    for i in range(nx):
+        if not abs(xs[i]) <= bnd[i]:
+            return STATUS_OUT_OF_BOUNDS + i
+    for i in range(nx):
+        x0[i] = xs[i]
+        X[row, i] = xs[i]
+    return STATUS_OK
+
+
+@njit(cache=True)
+def rk4_stage(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X):
+    """Stage ``s`` (0..3) of the RK4 step ``k`` of a plant whose configuration is a vector space.
+
+    The derivative at the stage state is ``k_s``; the next stage state ``x + c dt k_s`` is
+    written for the caller's Pinocchio calls, and after stage 3 the new state
+    ``x + dt/6 (k1 + 2 (k2 + k3) + k4)`` replaces ``x`` and is stored as row ``k + 1`` of ``X``
+    (the arithmetic of :func:`uvms_pin.sim.integrators.rk4_step`, bit for bit). Returns a status
+    (0: ok; the codes of :func:`xdot`; :data:`STATUS_OUT_OF_BOUNDS` + entry).
+    """
+    nx = X.shape[1]
+    n = IC[6]
+    x0 = W[0:nx]
+    xs = W[nx:2 * nx]
+    o_k = 2 * nx
+    bnd = W[o_k + 4 * nx:o_k + 5 * nx]
+    d = W[o_k + 5 * nx:o_k + 5 * nx + n]
+    _stage_delta(d, D, H, 2 * k + (s + 1) // 2, k)
+    out, status = xdot(xs, u, Mu, nle, d, F, IC, uc)
+    if status:
+        return status
+    o = o_k + s * nx
+    for i in range(nx):
+        W[o + i] = out[i]
+    if s < 3:
+        c = 0.5 * dt if s < 2 else dt
+        for i in range(nx):
+            xs[i] = x0[i] + c * out[i]
+        return STATUS_OK
+    c = dt / 6.0
+    for i in range(nx):
+        xs[i] = x0[i] + c * (W[o_k + i] + 2.0 * (W[o_k + nx + i] + W[o_k + 2 * nx + i]) + W[o_k + 3 * nx + i])
+    return _accept(x0, xs, bnd, X, k + 1)
+
+
+@njit(cache=True)
+def euler_stage(k, dt, u, Mu, nle, D, H, F, IC, uc, W, X):
+    """The semi-implicit Euler step ``k`` (the arithmetic of
+    :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``."""
+    nx = X.shape[1]
+    n = IC[6]
+    x0 = W[0:nx]
+    xs = W[nx:2 * nx]
+    o_k = 2 * nx
+    bnd = W[o_k + 4 * nx:o_k + 5 * nx]
+    d = W[o_k + 5 * nx:o_k + 5 * nx + n]
+    _stage_delta(d, D, H, 2 * k, k)
+    out, status = xdot(x0, u, Mu, nle, d, F, IC, uc)
+    if status:
+        return status
+    for i in range(nx):
+        dx = dt * out[i]
+        if i < n:
+            dx = dt * (x0[i + n] + dt * out[i + n])
+        xs[i] = x0[i] + dx
+    return _accept(x0, xs, bnd, X, k + 1)
+
+
+# ----------------------------------------------------------------------------- steps on the manifold
+@njit(cache=True)
+def integrate_config(q, dq, IC, out):
+    """``q (+) dq`` (nq,) joint by joint, as ``pinocchio.integrate``: revolute and prismatic joints add,
+    a continuous joint turns its ``(cos, sin)`` pair by ``dq``, a free flyer composes its placement with
+    ``exp6(dq)`` (body twist ``[linear; angular]``); unit complex numbers and quaternions are renormalized
+    to first order, ``z (3 - |z|^2) / 2``, as Pinocchio does. The tests compare with ``pinocchio.integrate``."""
+    n, nu = IC[0], IC[5]
+    o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
+    for j in range(n):
+        kd = IC[o_kind + j]
+        iq = IC[o_iq + j]
+        iv = IC[o_iv + j]
+        if kd == 0 or kd == 1:
+            out[iq] = q[iq] + dq[iv]
+        elif kd == 2:
+            ca, sa = q[iq], q[iq + 1]
+            co, so = math.cos(dq[iv]), math.sin(dq[iv])
+            c, s = co * ca - so * sa, so * ca + co * sa
+            f = 0.5 * (3.0 - (c * c + s * s))
+            out[iq], out[iq + 1] = c * f, s * f
+        else:
+            _ff_integrate(q, dq, iq, iv, out)
+
+
+@njit(cache=True)
+def _ff_integrate(q, dq, iq, iv, out):
+    v0, v1, v2 = dq[iv], dq[iv + 1], dq[iv + 2]
+    w0, w1, w2 = dq[iv + 3], dq[iv + 4], dq[iv + 5]
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
+    t = math.sqrt(t2)
+    if t > 1e-4:
+        ct, st = math.cos(t), math.sin(t)
+        a_v = st / t                          # exp6: p = a_v v + a_w (w.v) w + a_x (w x v)
+        a_w = (1.0 - a_v) / t2
+        a_x = (1.0 - ct) / t2
+        sh = math.sin(0.5 * t) / t            # the quaternion of exp3(w): (sh w, cos(t/2))
+        ch = math.cos(0.5 * t)
+    else:                                     # Taylor series, exact to double precision here
+        a_v = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
+        a_w = 1.0 / 6.0 - t2 / 120.0
+        a_x = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+        sh = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
+        ch = 1.0 - t2 / 8.0 + t2 * t2 / 384.0
+    wv = w0 * v0 + w1 * v1 + w2 * v2
+    p0 = a_v * v0 + a_w * wv * w0 + a_x * (w1 * v2 - w2 * v1)
+    p1 = a_v * v1 + a_w * wv * w1 + a_x * (w2 * v0 - w0 * v2)
+    p2 = a_v * v2 + a_w * wv * w2 + a_x * (w0 * v1 - w1 * v0)
+    x, y, z, w = q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6]
+    R = np.empty((3, 3))
+    _quat_rot(x, y, z, w, R)
+    for i in range(3):
+        out[iq + i] = q[iq + i] + R[i, 0] * p0 + R[i, 1] * p1 + R[i, 2] * p2
+    bx, by, bz, bw = sh * w0, sh * w1, sh * w2, ch          # q0 (x) q_exp (Hamilton product)
+    nx_ = w * bx + x * bw + y * bz - z * by
+    ny_ = w * by - x * bz + y * bw + z * bx
+    nz_ = w * bz + x * by - y * bx + z * bw
+    nw_ = w * bw - x * bx - y * by - z * bz
+    f = 0.5 * (3.0 - (nx_ * nx_ + ny_ * ny_ + nz_ * nz_ + nw_ * nw_))
+    out[iq + 3], out[iq + 4], out[iq + 5], out[iq + 6] = nx_ * f, ny_ * f, nz_ * f, nw_ * f
+
+
+@njit(cache=True)
+def _dexp_inv_into(k, inc, i):
+    """``k[i:i+6] <- k + 1/2 ad_inc k + 1/12 ad_inc^2 k`` (body twists ``[linear; angular]``, docs/model.md §8)."""
+    a = np.empty(6)
+    b = np.empty(6)
+    for r in range(2):
+        src = k[i:i + 6] if r == 0 else a
+        dst = a if r == 0 else b
+        l0, l1, l2, w0, w1, w2 = inc[i], inc[i + 1], inc[i + 2], inc[i + 3], inc[i + 4], inc[i + 5]
+        b0, b1, b2, c0, c1, c2 = src[0], src[1], src[2], src[3], src[4], src[5]
+        dst[0] = (w1 * b2 - w2 * b1) + (l1 * c2 - l2 * c1)
+        dst[1] = (w2 * b0 - w0 * b2) + (l2 * c0 - l0 * c2)
+        dst[2] = (w0 * b1 - w1 * b0) + (l0 * c1 - l1 * c0)
+        dst[3] = w1 * c2 - w2 * c1
+        dst[4] = w2 * c0 - w0 * c2
+        dst[5] = w0 * c1 - w1 * c0
+    for r in range(6):
+        k[i + r] = k[i + r] + 0.5 * a[r] + b[r] / 12.0
+
+
+@njit(cache=True)
+def _step_state(x0, inc, IC, xs):
+    """``xs = x0 (+) inc``: the configuration on its manifold, velocities and actuator states added."""
+    nq, nv = IC[4], IC[6]
+    integrate_config(x0[:nq], inc[:nv], IC, xs)
+    for i in range(nq, x0.shape[0]):
+        xs[i] = x0[i] + inc[i - nq + nv]
+
+
+@njit(cache=True)
+def rk4_stage_manifold(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X, veh_in, Bv, tau, i_zv, lie):
+    """Stage ``s`` (0..3) of the RK4 step ``k`` on the configuration manifold: RKMK4 on the free flyers
+    whose velocity indices are ``lie`` (their stage twists corrected by ``dexp^-1`` of the stage increment,
+    docs/model.md §8), plain tangent RK4 elsewhere; the arithmetic of
+    :func:`uvms_pin.sim.integrators.rk4_step` with its integration done by :func:`integrate_config`.
+
+    ``W``: ``[x (nx) | stage state (nx) | k1..k4 (4 ndx) | bounds (nx) | Delta (nv) | increment (ndx)]``;
+    the vehicle's actuation (``veh_in``, ``Bv``, ``tau``, ``i_zv``) as :func:`xdot_vehicle` (``Bv`` (6, 0):
+    none). Returns a status as :func:`rk4_stage`.
+    """
+    nx = X.shape[1]
+    nq, n = IC[4], IC[6]
+    ndx = nx - nq + n
+    x0 = W[0:nx]
+    xs = W[nx:2 * nx]
+    o_k = 2 * nx
+    bnd = W[o_k + 4 * ndx:o_k + 4 * ndx + nx]
+    d = W[o_k + 4 * ndx + nx:o_k + 4 * ndx + nx + n]
+    inc = W[o_k + 4 * ndx + nx + n:o_k + 4 * ndx + nx + n + ndx]
+    _stage_delta(d, D, H, 2 * k + (s + 1) // 2, k)
+    if Bv.shape[1] > 0:
+        out, status = xdot_vehicle(xs, u, veh_in, Mu, nle, d, F, IC, uc, Bv, tau, i_zv)
+    else:
+        out, status = xdot(xs, u, Mu, nle, d, F, IC, uc)
+    if status:
+        return status
+    if s > 0:
+        for i in lie:
+            _dexp_inv_into(out, inc, i)
+    o = o_k + s * ndx
+    for i in range(ndx):
+        W[o + i] = out[i]
+    if s < 3:
+        c = 0.5 * dt if s < 2 else dt
+        for i in range(ndx):
+            inc[i] = c * out[i]
+    else:
+        c = dt / 6.0
+        for i in range(ndx):
+            inc[i] = c * (W[o_k + i] + 2.0 * (W[o_k + ndx + i] + W[o_k + 2 * ndx + i]) + W[o_k + 3 * ndx + i])
+    _step_state(x0, inc, IC, xs)
+    if s < 3:
+        return STATUS_OK
+    return _accept(x0, xs, bnd, X, k + 1)

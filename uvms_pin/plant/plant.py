@@ -37,12 +37,7 @@ from .state import StateLayout
 
 __all__ = ["Plant"]
 
-_STATUS_TEXT = {
-    K.STATUS_BAD_STATE: "the state x has non-finite entries",
-    K.STATUS_BAD_INPUT: "the input u or the disturbance has non-finite entries",
-    K.STATUS_NOT_PD: "M + M_A is not positive definite (check link masses and added-mass coefficients)",
-    K.STATUS_BAD_RESULT: "the state derivative overflowed (the run is diverging: reduce dt or the gains)",
-}
+_STATUS_TEXT = K.STATUS_TEXT
 
 
 class PlantData:
@@ -237,6 +232,7 @@ class Plant:
         s(self, "_F", np.concatenate([K.pack(*geometry, *self.actuation.kernel_arrays()), hull_block]))
         vehicle = self.actuation.vehicle if isinstance(self.actuation, ArmAndVehicle) else None
         s(self, "_vehicle_act", vehicle)
+        s(self, "_vehicle_kernel", None if vehicle is None else vehicle.kernel_arrays())
         s(self, "_n_arm_u", len(act_v))
         s(self, "_n_arm_z", len(act_v) if self.actuation.code == ACTUATION_DC else 0)
         s(self, "_F_direct", np.concatenate([K.pack(*geometry, *DirectTorque(n=len(act_v)).kernel_arrays()),
@@ -270,6 +266,41 @@ class Plant:
         if mode == "uniform_steady":
             uc[0, 0] = cur.at(0.0)
         s(self, "_uc", uc)
+
+    @property
+    def compiled_dynamics(self) -> bool:
+        """True when the kernels alone give the derivative from ``(x, u, Delta)`` and Pinocchio's
+        ``crba`` / ``nonLinearEffects`` (a steady current); :mod:`uvms_pin.plant.stepper` then steps
+        the plant in compiled stages."""
+        return self._static_current
+
+    @property
+    def vehicle_actuation(self):
+        """The floating vehicle's actuation model (thrusters or a body wrench), or None."""
+        return self._vehicle_act
+
+    @property
+    def model(self) -> pin.Model:
+        """The Pinocchio model of the plant's robot (shared with ``plant.arm``; do not modify)."""
+        return self._model
+
+    def buoyancy_forces(self, q) -> np.ndarray:
+        """``G_B(q)`` (nv,): the generalized forces of buoyancy alone (hull and links; N, N m), as
+        ``hydro_terms(q, 0).G_B`` without the other terms' work. No checks on ``q`` (nq,) (a float array)."""
+        ic = self.__dict__.get("_IC_buoyancy")
+        if ic is None:
+            ic = self._IC.copy()
+            ic[3] &= K.FLAG_BUOYANCY
+            object.__setattr__(self, "_IC_buoyancy", ic)
+            object.__setattr__(self, "_zero_nv", np.zeros(self.n))
+        if not ic[3] & K.FLAG_BUOYANCY:
+            return self._zero_nv
+        return K.buoyancy_terms(q, self._zero_nv, self._F, ic, self._uc)
+
+    def kernel_constants(self):
+        """``(F, IC, uc)``: the packed float and integer constants and the (steady) current buffer the
+        compiled kernels read (layout in :mod:`uvms_pin.plant.kernels`; read-only)."""
+        return self._F, self._IC, self._uc
 
     def _current_buffer(self, q, t):
         mode = self._current_mode
@@ -422,14 +453,10 @@ class Plant:
         nle = pin.nonLinearEffects(model, pd, q, v)
         uc = self._uc if self._static_current else self._current_buffer(q, t)
         veh = self._vehicle_act
-        if veh is not None:                       # thrusters: their body wrench on the vehicle's base rows
-            i_z = nq + nv + self._n_arm_z
-            z_v, u_v = x[i_z:], u[self._n_arm_u:]
-            d = d.copy()
-            d[:6] -= veh.wrench(z_v, u_v)         # Delta is on the left-hand side
-            out, status = K.xdot(x[:i_z], u[:self._n_arm_u], Mu, nle, d, self._F, self._IC, uc)
-            if not status:
-                out = np.concatenate([out, veh.rate(z_v, v, u_v)])
+        if veh is not None:          # thrusters or a body wrench: on the vehicle's rows, in the same kernel call
+            Bv, tau_v = self._vehicle_kernel
+            out, status = K.xdot_vehicle(x, u[:self._n_arm_u], veh.kernel_input(u[self._n_arm_u:]), Mu, nle, d,
+                                         self._F, self._IC, uc, Bv, tau_v, nq + nv + self._n_arm_z)
         else:
             out, status = K.xdot(x, u, Mu, nle, d, self._F, self._IC, uc)
         if status:

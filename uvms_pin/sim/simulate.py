@@ -39,7 +39,9 @@ from ..control.base import Measurement
 from ..errors import (ParameterError, SimulationDiverged, SimulationInterrupted, StateError,
                      caused_by_interrupt)
 from ..disturbance import Sum
+from ..plant.kernels import STATUS_OUT_OF_BOUNDS, STATUS_TEXT
 from ..plant.plant import size_disturbance
+from ..plant.stepper import compiled_stepper
 from .drive import Drive
 from .integrators import STEPPERS, TRUSTED_STEPPERS
 from .results import Results
@@ -275,11 +277,18 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     k = 0
     update = bound.update_trusted
     signals = bound.signals
+    fast = compiled_stepper(plant, integrator, X, bvec, None if table is None else table.table, held)
+    if fast is not None:
+        x = fast.x                           # the stepper's state: overwritten in place by each step
+        meas = Measurement(x[:i_v], x[i_v:i_z], x[i_z:])
+        fast_step = fast.step
     try:
         for k in range(steps + 1):
             t = t_list[k]
             if k % m == 0:
-                u_cmd, state = update(t, Measurement(x[:i_v], x[i_v:i_z], x[i_z:]), refs[k], state, T)
+                if fast is None:
+                    meas = Measurement(x[:i_v], x[i_v:i_z], x[i_z:])
+                u_cmd, state = update(t, meas, refs[k], state, T)
                 u_cmd = np.ascontiguousarray(u_cmd, dtype=float)
                 if u_cmd.shape != u_shape:
                     raise ParameterError(f"the controller returned an input of shape {u_cmd.shape}; the plant "
@@ -301,6 +310,17 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
                 progress(k / steps if steps else 1.0)
             if k == steps:
                 break
+            if fast is not None:
+                st = fast_step(k, dt, u)
+                if st:
+                    status, last = "diverged", k
+                    if st >= STATUS_OUT_OF_BOUNDS:
+                        i = st - STATUS_OUT_OF_BOUNDS
+                        message = f"diverged at t = {t_list[k + 1]:.6g} s: {_quantity(i, layout, fast.xs, bvec)}"
+                    else:
+                        message = f"diverged in the step from t = {t:.6g} s: {STATUS_TEXT[st]}"
+                    break
+                continue
             try:
                 xn = step(plant, t, x, u, dt) if held is None else step(plant, t, x, u, dt, held[k])
             except StateError as exc:

@@ -1,0 +1,92 @@
+"""The compiled steppers (uvms_pin.plant.stepper): the same steps as the public integrators.
+
+On a vector-space configuration the compiled stages are bit-identical to
+``rk4_step`` (tests/test_simulate.py); on manifolds their integration is the
+kernel's own, so here it is compared with ``pinocchio.integrate`` and whole runs
+with a loop of ``rk4_step`` to a stated tolerance.
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import uvms_pin as up
+from uvms_pin.control import StationKeeping, UVMSController
+from uvms_pin.control.base import Measurement
+from uvms_pin.plant import kernels as K
+from uvms_pin.plant.stepper import ManifoldStepper, compiled_stepper
+from uvms_pin.reference import UVMSReference
+from uvms_pin.sim.integrators import rk4_step
+from uvms_pin.vehicle import load_vehicle
+
+
+@pytest.fixture(scope="module")
+def rexrov():
+    robot = up.load_uvms(load_vehicle("rexrov"), up.load_arm(), mount_xyz=(1.2, 0.0, -0.7))
+    return robot, up.Plant(robot)
+
+
+def _check_integrate(plant, rng, scale):
+    model = plant.model
+    F, IC, uc = plant.kernel_constants()
+    for _ in range(50):
+        q = pin.integrate(model, pin.neutral(model), rng.uniform(-2.0, 2.0, model.nv))
+        dq = rng.uniform(-scale, scale, model.nv)
+        out = np.empty(model.nq)
+        K.integrate_config(q, dq, IC, out)
+        np.testing.assert_allclose(out, pin.integrate(model, q, dq), rtol=0, atol=1e-14)
+
+
+def test_integration_equals_pinocchio_on_a_free_flyer(rexrov):
+    """Large, small (the Taylor branch below 1e-4 rad) and zero rotations."""
+    rng = np.random.default_rng(5)
+    for scale in (1.0, 1e-3, 1e-6, 0.0):
+        _check_integrate(rexrov[1], rng, scale)
+
+
+def test_integration_equals_pinocchio_on_continuous_joints():
+    kinova = up.load_robot(up.example_robot_urdf("kinova"), cylinders="fit")
+    _check_integrate(up.Plant(kinova), np.random.default_rng(6), 1.0)
+
+
+def test_the_floating_uvms_steps_like_rk4_step(rexrov):
+    """Station keeping + NN-NFTSM on the RexROV-class vehicle, 50 steps with the thrusters lagged: the
+    compiled RKMK4 stages and a loop of ``rk4_step`` on the same commands agree to 1e-12 (relative to
+    each entry's size, floor 1) - the two integrate the free flyer with different rounding only."""
+    robot, plant = rexrov
+    helix = up.Helix(center=(2.4, 0.0, -0.1), radius=0.4, omega=1.0, rise_rate=0.04, duration=0.05)
+    ref = UVMSReference.from_world_helix(robot, helix, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    ctrl = UVMSController(vehicle=StationKeeping(), arm=up.NFTSMController())
+    res = up.simulate(plant, ctrl, ref, disturbance=up.Pulse(30.0, start=0.01, duration=0.02))
+    X = np.zeros((2, plant.layout.nx))
+    assert isinstance(compiled_stepper(plant, "rk4", X, np.full(plant.layout.nx, np.inf)), ManifoldStepper)
+    pulsed = plant.replace(disturbance=up.Pulse(30.0, start=0.01, duration=0.02))
+    x = np.concatenate([res.q[0], res.v[0], res.z[0]])
+    worst = 0.0
+    for k in range(len(res.t) - 1):
+        x = rk4_step(pulsed, res.t[k], x, res.u[k], 1e-3)
+        got = np.concatenate([res.q[k + 1], res.v[k + 1], res.z[k + 1]])
+        worst = max(worst, float(np.max(np.abs(got - x) / np.maximum(1.0, np.abs(x)))))
+    assert 0.0 <= worst <= 1e-12
+    assert np.max(np.abs(res.v[-1, :6])) > 1e-4             # the vehicle did move
+    assert abs(np.linalg.norm(res.q[-1, 3:7]) - 1.0) <= 1e-12
+
+
+def test_manifold_steps_on_continuous_joints_equal_rk4_step():
+    """The Kinova (continuous joints, nq = 9 != nv = 6) underwater with its motors: five compiled steps
+    against ``rk4_step`` from the same state and inputs, to 1e-12."""
+    kinova = up.load_robot(up.example_robot_urdf("kinova"), cylinders="fit")
+    plant = up.Plant(kinova)
+    rng = np.random.default_rng(8)
+    q = pin.integrate(kinova.model, pin.neutral(kinova.model), rng.uniform(-1.0, 1.0, kinova.nv))
+    x = plant.state(q, rng.uniform(-0.5, 0.5, kinova.nv), rng.uniform(-0.2, 0.2, plant.layout.nz))
+    X = np.full((6, plant.layout.nx), np.nan)
+    X[0] = x
+    stepper = compiled_stepper(plant, "rk4", X, np.full(plant.layout.nx, np.inf))
+    assert isinstance(stepper, ManifoldStepper)
+    u = rng.uniform(-2.0, 2.0, plant.layout.nu)
+    for k in range(5):
+        assert stepper.step(k, 1e-3, u) == 0
+        x = rk4_step(plant, k * 1e-3, x, u, 1e-3)
+        np.testing.assert_allclose(X[k + 1], x, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(X[5], X[0], atol=1e-6)
