@@ -56,3 +56,35 @@ def ref_cascade(ctrl, x, ref, W1, W2, M, C, g, T):
         + np.abs(C).sum() * np.abs(v_d + theta).max() + np.abs(g).max() + np.abs(W1).sum() \
         + np.abs(W2).sum() + np.abs(ctrl.R_e * I_d).max() + np.abs(ctrl.alpha2 * ctrl.L_e * eta).max()
     return u, W1n, W2n, dict(h1=h1, h2=h2, s=s, eta=eta, scale=scale)
+
+
+def ref_station_law(sk, q, v, q_d, v_d, integral, a_arm, period):
+    """Station keeping (docs/model.md §10) in numpy and Pinocchio, term by term: pose error by
+    ``XYZQUATToSE3`` and ``log3``, PID + restoring (+ feed-forward), pseudo-inverse allocation scaled as a
+    whole into the limits, commands by bisection on each curve, integral clamped. Returns
+    ``(u, integral, e, w, s)``."""
+    import pinocchio as pin
+    M, Md = pin.XYZQUATToSE3(q[:7]), pin.XYZQUATToSE3(q_d[:7])
+    e = np.concatenate([M.rotation.T @ (Md.translation - M.translation), pin.log3(M.rotation.T @ Md.rotation)])
+    g = sk.gains
+    G = pin.computeGeneralizedGravity(sk.robot.model, sk.robot.model.createData(), q)[:6]
+    g_hat = G - sk.nominal.hydro_terms(q, np.zeros(sk.robot.nv)).G_B[:6]
+    w = np.asarray(g.Kp) * e + np.asarray(g.Ki) * integral + np.asarray(g.Kd) * (v_d[:6] - v[:6]) + g_hat
+    if sk.feedforward:
+        w = w + sk.feedforward_wrench(q, v, a_arm)
+    f = sk.allocator.pinv @ w
+    lo = np.array([c.limits[0] for c in sk.curves])
+    hi = np.array([c.limits[1] for c in sk.curves])
+    ratio = np.where(f > hi, hi / np.where(f == 0, 1, f), np.where(f < lo, lo / np.where(f == 0, 1, f), 1.0))
+    s = float(np.clip(ratio.min(), 0.0, 1.0))
+    f = np.clip(s * f, lo, hi)
+    u = np.empty_like(f)
+    for k, c in enumerate(sk.curves):
+        a, b = c.c_lo, c.c_hi
+        for _ in range(80):
+            mid = 0.5 * (a + b)
+            a, b = (mid, b) if np.polyval(c.coefficients, mid) < f[k] else (a, mid)
+        u[k] = c.c_hi if f[k] >= hi[k] else c.c_lo if f[k] <= lo[k] else 0.5 * (a + b)
+    lim = np.asarray(g.integral_limit)
+    xi = integral if (sk.freeze_when_saturated and s < 1.0) else np.clip(integral + period * e, -lim, lim)
+    return u, xi, e, w, s

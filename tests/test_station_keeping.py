@@ -322,3 +322,44 @@ def test_placed_path_moves_position_velocity_and_acceleration():
     assert np.allclose(P.velocity(ts), (P.position(ts + dt) - P.position(ts - dt)) / (2 * dt), atol=1e-8)
     assert np.allclose(P.acceleration(ts), (P.velocity(ts + dt) - P.velocity(ts - dt)) / (2 * dt), atol=1e-7)
     assert P.position(0.5).shape == (3,) and P.duration == 2.0
+
+
+def test_compiled_log3_equals_pinocchio_also_near_zero_and_pi():
+    from uvms_pin.control.vehicle_kernels import log3
+    rng = np.random.default_rng(12)
+    for angle in (0.0, 1e-9, 1e-6, 1e-3, 0.5, 2.0, 3.0, np.pi - 1e-4, np.pi - 1e-7, np.pi):
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            R = pin.exp3(angle * axis)
+            want = pin.log3(R)
+            got = log3(np.ascontiguousarray(R))
+            if angle > np.pi - 1e-3:              # at pi, +-axis are the same rotation
+                got = got if np.dot(got, want) >= 0 else -got
+            np.testing.assert_allclose(got, want, rtol=0, atol=2e-9 if angle > np.pi - 1e-6 else 1e-12)
+
+
+@pytest.mark.parametrize("scale", [0.05, 3.0])           # within the thrust limits, and saturated
+def test_compiled_law_equals_the_numpy_transcription(robot, plant, scale):
+    """The station-keeping kernel (pose error, PID + restoring + feed-forward, allocation scaled into the
+    limits, curve inversion, integral) against tests/_control_reference.py, on random states."""
+    from _control_reference import ref_station_law
+    full = Plant(robot)
+    sk = StationKeeping(feedforward=True).bind(full.layout)
+    rng = np.random.default_rng(13)
+    saturated = 0
+    for _ in range(10):
+        q = pin.integrate(robot.model, pin.neutral(robot.model), rng.uniform(-scale, scale, robot.nv))
+        q_d = pin.integrate(robot.model, pin.neutral(robot.model), rng.uniform(-scale, scale, robot.nv))
+        v, v_d, a_d = (rng.uniform(-scale, scale, robot.nv) for _ in range(3))
+        xi = rng.uniform(-0.1, 0.1, 6)
+        state = StationState(xi, np.zeros(6), np.zeros(6), 1.0)
+        u, st = sk.update(0.0, Measurement(q, v, np.zeros(full.layout.nz)), (q_d, v_d, a_d), state, 0.01)
+        u_r, xi_r, e_r, w_r, s_r = ref_station_law(sk, q, v, q_d, v_d, xi, a_d[6:], 0.01)
+        np.testing.assert_allclose(st.error, e_r, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(st.wrench, w_r, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(st.integral, xi_r, rtol=0, atol=1e-12)
+        assert st.scale == pytest.approx(s_r, rel=1e-12)
+        np.testing.assert_allclose(u, u_r, rtol=0, atol=1e-12)
+        saturated += st.scale < 1.0
+    assert (saturated == 0) if scale < 1 else (saturated >= 5)
