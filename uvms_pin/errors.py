@@ -114,3 +114,48 @@ class CampaignInterrupted(UvmsError, KeyboardInterrupt):
     def __init__(self, message: str, *, result=None):
         super().__init__(message)
         self.result = result
+
+
+class ResultsFileError(StateError):
+    """A saved file cannot be read: a results ``.npz`` or a run folder's ``run.json`` that is truncated,
+    corrupt or not one of uvms_pin's. The message names the file and what to do.
+
+    Attributes
+    ----------
+    path : str
+        The file at fault.
+    """
+
+    def __init__(self, message: str, *, path=""):
+        super().__init__(message)
+        self.path = str(path)
+
+
+class OutputFolderError(ParameterError):
+    """An output folder cannot be written: it exists and is not empty (and overwriting was not asked
+    for), another run is writing into it, or it lies below a file. The message names the folder and the fix.
+
+    Attributes
+    ----------
+    path : str
+        The folder at fault.
+    """
+
+    def __init__(self, message: str, *, path=""):
+        super().__init__(message)
+        self.path = str(path)
+
+
+class InsufficientMemoryError(ParameterError, MemoryError):
+    """A run's arrays would not fit in the memory available; refused before it starts.
+
+    Attributes
+    ----------
+    needed, available : int
+        Bytes the run's arrays need, and bytes the machine has available.
+    """
+
+    def __init__(self, message: str, *, needed: int = 0, available: int = 0):
+        super().__init__(message)
+        self.needed = int(needed)
+        self.available = int(available)

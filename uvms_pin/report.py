@@ -26,19 +26,31 @@ and :func:`disturbance_events` put a disturbance profile into words with units
 from __future__ import annotations
 
 import json
+import os
 import platform
 import re
+import shutil
 import subprocess
 from collections.abc import Iterable, Sequence
 from datetime import datetime
 from pathlib import Path
 
-from .errors import ParameterError
+from .errors import ParameterError, ResultsFileError
+from .folders import (
+    FolderLock,
+    check_folder_path,
+    clean_leftovers,
+    empty_folder,
+    replace_folder,
+    stage_folder,
+)
 from .sim import metrics
 from .sim.results import atomic_write
 
-__all__ = ["format_table", "comparison_table", "RunFolder", "file_stem", "default_run_folder", "write_json", "write_text",
-           "RUN_FORMAT", "provenance", "git_commit", "disturbance_text", "disturbance_events"]
+__all__ = ["format_table", "comparison_table", "RunFolder", "FolderLock", "file_stem", "default_run_folder",
+           "write_json", "write_text", "read_json", "replace_folder", "RUN_FORMAT", "provenance", "git_commit",
+           "disturbance_text", "disturbance_events"]
+
 
 #: Format tag of ``run.json``.
 RUN_FORMAT = "uvms_pin.run/1"
@@ -127,6 +139,24 @@ def write_json(path, data) -> Path:
     return write_text(path, json.dumps(data, indent=2) + "\n")
 
 
+def read_json(path, what: str = "JSON file"):
+    """The content of a JSON file; a :class:`~uvms_pin.errors.ResultsFileError` naming it if it is not JSON.
+
+    Parameters
+    ----------
+    path : path
+    what : str
+        What the file is, for the message (``"run.json"``, ``"metrics file"``).
+    """
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ResultsFileError(f"the {what} {str(path)!r} is not valid JSON ({exc}); it is truncated or was "
+                               "edited: restore it, or remove it and rerun the run that wrote it",
+                               path=path) from None
+
+
 def file_stem(label: str, taken: set) -> str:
     """A file name stem for a controller label (``"NN-NFTSM"`` -> ``"nn_nftsm"``), unique within ``taken``.
 
@@ -141,13 +171,22 @@ def file_stem(label: str, taken: set) -> str:
 
 
 def default_run_folder(name: str, root="runs") -> Path:
-    """``<root>/<name>-<YYYYmmdd-HHMMSS>`` (with ``-2``, ``-3``, ... if that exists)."""
+    """``<root>/<name>-<YYYYmmdd-HHMMSS>`` (with ``-2``, ``-3``, ... if that exists), created empty.
+
+    The folder is made here (``mkdir`` fails if another process made it
+    first, then the next suffix is taken), so two runs started in the same
+    second never share one.
+    """
     safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "scenario"
     base = Path(root) / f"{safe}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+    Path(root).mkdir(parents=True, exist_ok=True)
     out, k = base, 2
-    while out.exists():
-        out, k = Path(f"{base}-{k}"), k + 1
-    return out
+    while True:
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            out, k = Path(f"{base}-{k}"), k + 1
 
 
 def git_commit(folder=None) -> dict | None:
@@ -267,16 +306,28 @@ def _now() -> str:
     return datetime.now().astimezone().isoformat(timespec="seconds")
 
 
+#: Statuses of a controller in ``run.json``: before, while and after it runs ("complete", "diverged",
+#: "interrupted", or any other status of its Results), and "not run" when the run ended before it.
+CONTROLLER_STATUSES = ("pending", "running", "complete", "diverged", "failed", "interrupted", "not run")
+
+
 class RunFolder:
     """The folder of one run of one or several controllers (see the module docstring).
 
-    Creating it creates the folder and writes ``scenario.toml`` (if given) and
-    ``run.json`` (status ``"running"``, every controller ``"pending"``).
+    Creating it locks the folder (:class:`FolderLock`: a second run into it
+    is refused), removes what a killed run left there (temporary files), and
+    writes ``scenario.toml`` (if given) and ``run.json`` (status
+    ``"running"``, every controller ``"pending"``). ``run.json`` is rewritten
+    when a controller starts (:meth:`start`: ``"running"``) and when it is
+    saved (:meth:`save`: its Results' status), so at any moment the run could
+    be killed (``kill -9`` too) it says which controllers are saved, which one
+    was running and which never ran. :meth:`close` (or leaving a ``with``
+    block) releases the lock.
 
     Parameters
     ----------
     path : path
-        The folder (created if missing).
+        The folder: missing or empty, unless ``overwrite`` or ``replace``.
     labels : sequence of str
         The controllers, in the order of the table.
     name : str
@@ -290,10 +341,20 @@ class RunFolder:
     disturbance : str, optional
         The disturbance in words with units (:func:`disturbance_text`),
         recorded in ``run.json`` under ``disturbance``.
+    overwrite : bool
+        Empty an existing folder first (its files would otherwise sit beside
+        metadata that does not list them).
+    replace : bool
+        Write into a fresh folder beside ``path`` and swap it in whole at
+        :meth:`close` (:func:`replace_folder`): until then ``path`` keeps the
+        previous run, complete. For fixed output folders (the examples' ``out/...``).
 
     Attributes
     ----------
     path : pathlib.Path
+        Where the files are written: ``target``, or while a ``replace`` run goes, its fresh folder.
+    target : pathlib.Path
+        The folder asked for.
     stems : dict label -> str
         File stems of each controller's ``.npz`` and ``.csv``.
     manifest : dict
@@ -301,33 +362,57 @@ class RunFolder:
 
     Raises
     ------
-    ParameterError
-        ``path`` exists and is not a folder.
+    OutputFolderError
+        ``path`` exists and is not a folder, lies below a file, is not empty
+        (without ``overwrite`` or ``replace``), or another run holds its lock.
+    OSError
+        The folder cannot be created or written (permissions, disk full).
     """
 
     def __init__(self, path, labels: Sequence[str], *, name: str, command: Sequence[str] | None = None,
-                 scenario_toml: str | None = None, seed: int | None = None, disturbance: str | None = None):
+                 scenario_toml: str | None = None, seed: int | None = None, disturbance: str | None = None,
+                 overwrite: bool = False, replace: bool = False):
         from . import __version__
 
-        self.path = Path(path)
-        if self.path.exists() and not self.path.is_dir():
-            raise ParameterError(f"the output folder {str(self.path)!r} exists and is not a folder; "
-                                 "choose another")
-        self.path.mkdir(parents=True, exist_ok=True)
-        if scenario_toml is not None:
-            write_text(self.path / "scenario.toml", scenario_toml)
-        taken: set = set()
-        self.stems = {label: file_stem(label, taken) for label in labels}
-        self.manifest = {"format": RUN_FORMAT, "scenario": name, "command": list(command or []),
-                         "uvms_pin": __version__, "provenance": provenance(seed), "disturbance": disturbance,
-                         "started": _now(), "finished": None, "status": "running",
-                         "exit_status": None,
-                         "controllers": {label: {"status": "pending", "npz": f"{s}.npz", "csv": f"{s}.csv"}
-                                         for label, s in self.stems.items()}}
+        self.target = self.path = Path(path)
+        check_folder_path(self.target)
+        self.target.parent.mkdir(parents=True, exist_ok=True)
+        self.lock = FolderLock(self.target).acquire()
+        self._staged = None
+        try:
+            clean_leftovers(self.target)
+            if replace:
+                self.path = self._staged = stage_folder(self.target)
+            else:
+                empty_folder(self.target, overwrite)
+                self.target.mkdir(exist_ok=True)
+            if scenario_toml is not None:
+                write_text(self.path / "scenario.toml", scenario_toml)
+            taken: set = set()
+            self.stems = {label: file_stem(label, taken) for label in labels}
+            self.manifest = {"format": RUN_FORMAT, "scenario": name, "command": list(command or []),
+                             "uvms_pin": __version__, "provenance": provenance(seed), "disturbance": disturbance,
+                             "started": _now(), "finished": None, "status": "running",
+                             "exit_status": None, "pid": os.getpid(),
+                             "controllers": {label: {"status": "pending", "npz": f"{s}.npz", "csv": f"{s}.csv"}
+                                             for label, s in self.stems.items()}}
+            self._write_manifest()
+        except BaseException:
+            if self._staged is not None:
+                shutil.rmtree(self._staged, ignore_errors=True)
+            self.lock.release()
+            raise
+
+    def _write_manifest(self) -> None:
         write_json(self.path / "run.json", self.manifest)
 
+    def start(self, label: str) -> None:
+        """Note that ``label`` is running (``run.json`` rewritten)."""
+        self.manifest["controllers"][label].update(status="running", started=_now())
+        self._write_manifest()
+
     def save(self, label: str, res) -> None:
-        """Write one controller's results (``<stem>.npz``, ``<stem>.csv``) and note its status."""
+        """Write one controller's results (``<stem>.npz``, ``<stem>.csv``), then note its status in ``run.json``."""
         stem = self.stems[label]
         res.save(self.path / f"{stem}.npz")
         res.to_csv(self.path / f"{stem}.csv")
@@ -335,10 +420,16 @@ class RunFolder:
             "status": res.status, "message": res.message, "samples": len(res),
             "t_end": float(res.t[-1]) if len(res) else None,
             "wall_time": float(res.meta.get("wall_time", float("nan")))})
+        self._write_manifest()
 
     def write_text(self, name: str, text: str) -> Path:
         """Write another text file into the folder (atomically)."""
         return write_text(self.path / name, text)
+
+    def record(self, **fields) -> None:
+        """Update top-level entries of ``run.json`` (e.g. ``exit_status``) and rewrite it."""
+        self.manifest.update(fields)
+        self._write_manifest()
 
     def finish(self, results: dict, *, status: str, exit_status: int | None = None) -> str:
         """Write ``metrics.json``, ``table.txt`` and the final ``run.json``; returns the table.
@@ -359,9 +450,38 @@ class RunFolder:
         shown = {label: res for label, res in results.items() if len(res)}
         table = comparison_table(shown) if shown else "(no samples recorded)"
         write_text(self.path / "table.txt", table + "\n")
+        self._settle(status)
+        self.manifest.update(status=status, exit_status=exit_status, finished=_now())
+        self._write_manifest()
+        return table
+
+    def _settle(self, status: str) -> None:
+        """The controllers that did not finish: "not run" if they never started, else "interrupted"/"failed"."""
         for entry in self.manifest["controllers"].values():
             if entry["status"] == "pending":
                 entry["status"] = "not run"
-        self.manifest.update(status=status, exit_status=exit_status, finished=_now())
-        write_json(self.path / "run.json", self.manifest)
-        return table
+            elif entry["status"] == "running":
+                entry["status"] = "interrupted" if status == "interrupted" else "failed"
+
+    def close(self) -> Path:
+        """End the run: swap a ``replace`` folder in, release the lock; returns the folder (idempotent)."""
+        try:
+            if self._staged is not None:
+                replace_folder(self._staged, self.target)
+                self._staged = None
+                self.path = self.target
+        finally:
+            self.lock.release()
+        return self.target
+
+    def __enter__(self) -> "RunFolder":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        try:
+            if kind is not None and self.manifest["status"] == "running":
+                status = "interrupted" if issubclass(kind, KeyboardInterrupt) else "failed"
+                self._settle(status)
+                self.record(status=status, finished=_now(), message=f"{kind.__name__}: {exc}")
+        finally:
+            self.close()

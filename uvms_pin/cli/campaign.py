@@ -2,8 +2,8 @@
 
 Exit status: 0 done (even with failed runs: they are the campaign's
 findings), 1 a sample could not be run (missing after a worker failure), 2 a
-bad campaign or option, 130 interrupted (the finished samples are kept:
-``--resume`` completes the campaign).
+bad campaign or option, 130 interrupted by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP
+(the finished samples are kept: ``--resume`` completes the campaign).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import EXIT_INTERRUPTED, EXIT_OK, say
+from .common import EXIT_OK, INTERRUPTS, echo, say
 from .progress import ProgressBar
 
 __all__ = ["add_parser", "command"]
@@ -26,7 +26,8 @@ def add_parser(sub) -> None:
                        description="Run a campaign file (many samples of a scenario) on local workers or a "
                                    "Dask cluster (uvms_pin.campaign).",
                        epilog="exit status: 0 done (failed runs are findings), 1 samples could not be run "
-                              "(rerun with --resume), 2 bad input, 130 interrupted (finished samples kept)")
+                              "(rerun with --resume), 2 bad input, 130 interrupted by Ctrl-C, 143 by SIGTERM "
+                              "(finished samples kept)")
     p.add_argument("file", metavar="FILE", help="campaign TOML file")
     p.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes")
     p.add_argument("--scheduler", default=None, metavar="tcp://host:port", help="a Dask scheduler to run on")
@@ -71,12 +72,12 @@ def command(args) -> int:
     try:
         result = run_campaign(campaign, workers=args.workers, scheduler=args.scheduler, out=out,
                               resume=args.resume, progress=progress)
-    except CampaignInterrupted as exc:
-        say(str(exc))
-        return EXIT_INTERRUPTED
+    except CampaignInterrupted as exc:         # Ctrl-C, SIGTERM or SIGHUP (the handlers of uvms_pin.cli.main)
+        say(str(exc) if INTERRUPTS.name == "SIGINT" else f"{exc} (by {INTERRUPTS.name})")
+        return INTERRUPTS.exit_status
     finally:
         bar.clear()
-    print(result.table(), end="")
+    echo(result.table())
     if not args.quiet:
         print(f"{len(result.computed)} samples computed in {time.perf_counter() - t0:.1f} s; report in {out}",
               file=err)

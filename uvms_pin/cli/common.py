@@ -2,20 +2,27 @@
 
 from __future__ import annotations
 
+import errno
+import os
+import re
+import signal
 import sys
 from pathlib import Path
 
 from ..errors import ParameterError, caused_by_interrupt
 
-__all__ = ["PROG", "EXIT_OK", "EXIT_USAGE", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "UsageError", "error", "note",
-           "say", "Interrupts", "INTERRUPTS", "is_interrupt", "add_scenario_args", "load_spec"]
+__all__ = ["PROG", "EXIT_OK", "EXIT_USAGE", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
+           "EXIT_BROKEN_PIPE", "UsageError", "error", "note", "say", "echo", "silence_stdout", "os_error_message",
+           "Interrupts", "INTERRUPTS", "STOP_SIGNALS", "is_interrupt", "add_scenario_args", "load_spec"]
 
 PROG = "uvms-pin"
 
 EXIT_OK = 0
 EXIT_USAGE = 2
 EXIT_DIVERGED = 3
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = 130          # 128 + SIGINT
+EXIT_TERMINATED = 143           # 128 + SIGTERM
+EXIT_BROKEN_PIPE = 141          # 128 + SIGPIPE: only if a closed stdout stopped the command itself
 
 
 class UsageError(ParameterError):
@@ -39,6 +46,68 @@ def note(msg: str, quiet: bool) -> None:
         say(msg)
 
 
+def silence_stdout() -> None:
+    """Point stdout at the null device (its reader has gone: ``uvms-pin compare | head -1``).
+
+    The file descriptor itself is redirected where there is one, so that
+    Python's final flush of the old buffer does not fail again at exit.
+    """
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (AttributeError, OSError, ValueError):        # no real descriptor (a captured stream)
+        sys.stdout = open(os.devnull, "w", encoding="utf-8")   # noqa: SIM115 - lives as long as the process
+    finally:
+        os.close(devnull)
+
+
+def echo(text: str) -> None:
+    """Write ``text`` to stdout and flush; a closed stdout (a pipe whose reader ended) silences it, never fails.
+
+    The command goes on (a run still saves everything and draws its figures)
+    and exits with its own status: a reader that stops reading early is not
+    an error of the run.
+    """
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        silence_stdout()
+
+
+#: errno -> what to do about it, for :func:`os_error_message`.
+_FIXES = {
+    errno.ENOSPC: "the disk is full: free some space, or write elsewhere (--out DIR on another disk)",
+    errno.EDQUOT: "the disk quota is exceeded: free some space, or write elsewhere (--out DIR)",
+    errno.EACCES: "permission denied: make it writable (chmod u+w), or choose another folder (--out DIR)",
+    errno.EPERM: "operation not permitted: choose another folder (--out DIR)",
+    errno.EROFS: "the file system is read-only: choose a folder elsewhere (--out DIR)",
+    errno.ENOTDIR: "a part of that path is a file, not a folder: choose another path",
+    errno.EISDIR: "that is a folder, not a file: give a file",
+    errno.ENOENT: "it does not exist: check the path",
+    errno.ENAMETOOLONG: "the name is too long: choose a shorter path",
+    errno.EMFILE: "too many open files: raise the limit (ulimit -n) or run fewer things at once",
+    errno.EIO: "an input/output error of the device: check the disk",
+}
+
+
+def os_error_message(exc: OSError) -> str:
+    """An operating-system error as one line naming the file and the fix (never a traceback).
+
+    A temporary file of an atomic write (``.<name>.<random>.tmp``) is named by the file it was to become.
+    """
+    name = exc.filename if exc.filename is not None else None
+    if name is None:
+        return str(exc) if exc.errno not in _FIXES else f"{exc.strerror or exc}; {_FIXES[exc.errno]}"
+    shown = Path(os.fsdecode(name))
+    m = re.fullmatch(r"\.(.+)\.[^.]+\.tmp", shown.name)
+    if m:
+        shown = shown.with_name(m.group(1))
+    what = exc.strerror or type(exc).__name__
+    fix = _FIXES.get(exc.errno, "check the path and its permissions")
+    return f"cannot write or read {str(shown)!r}: {what}; {fix}"
+
+
 # ----------------------------------------------------------------------------- Ctrl-C
 class Interrupts:
     """SIGINT handling: deferred while a simulation runs, immediate elsewhere.
@@ -55,13 +124,31 @@ class Interrupts:
     def __init__(self):
         self.deferring = False
         self.pending = False
+        self.signum = None
+
+    def reset(self) -> None:
+        """Forget any signal received (at the start of a command)."""
+        self.deferring = self.pending = False
+        self.signum = None
 
     def handler(self, signum, frame):
-        """The SIGINT handler."""
+        """The handler of SIGINT, SIGTERM and SIGHUP: all stop a run the same way (the first one names it)."""
+        if self.signum is None:
+            self.signum = signum
         if self.deferring and not self.pending:
             self.pending = True
             return
         raise KeyboardInterrupt
+
+    @property
+    def exit_status(self) -> int:
+        """``128 + signal number`` of the first signal received: 130 for SIGINT (the default), 143 for SIGTERM."""
+        return 128 + int(self.signum if self.signum is not None else signal.SIGINT)
+
+    @property
+    def name(self) -> str:
+        """The name of the first signal received (``"SIGINT"`` by default)."""
+        return signal.Signals(self.signum if self.signum is not None else signal.SIGINT).name
 
     def check(self) -> None:
         """Raise the KeyboardInterrupt of a deferred Ctrl-C."""
@@ -71,6 +158,10 @@ class Interrupts:
 
 
 INTERRUPTS = Interrupts()
+
+#: The signals that stop a run cleanly (saved, exit ``128 + signal``): Ctrl-C, a batch scheduler's or
+#: ``timeout``'s SIGTERM, a closed terminal's SIGHUP.
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
 
 
 def is_interrupt(exc: BaseException) -> bool:

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 
 import numpy as np
 
 from ..config import build_plant, spec_to_dict
 from ..report import format_table
-from .common import EXIT_OK, add_scenario_args, load_spec
+from .common import EXIT_OK, add_scenario_args, echo, load_spec
 
 __all__ = ["add_parser", "command", "model_info", "arm_info", "vehicle_info"]
 
@@ -238,5 +237,5 @@ def _vehicle_text(v: dict) -> list:
 def command(args) -> int:
     """Print the model (tables, or JSON with ``--json``)."""
     info = model_info(load_spec(args))
-    sys.stdout.write(json.dumps(info, indent=2) + "\n" if args.json else text(info))
+    echo(json.dumps(info, indent=2) + "\n" if args.json else text(info))
     return EXIT_OK

@@ -9,7 +9,17 @@ import sys
 import threading
 
 from . import campaign, compare, info, run, view
-from .common import EXIT_INTERRUPTED, EXIT_USAGE, INTERRUPTS, PROG, error, is_interrupt
+from .common import (
+    EXIT_BROKEN_PIPE,
+    EXIT_USAGE,
+    INTERRUPTS,
+    PROG,
+    STOP_SIGNALS,
+    error,
+    is_interrupt,
+    os_error_message,
+    silence_stdout,
+)
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -24,8 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog=PROG, description="Underwater vehicle-manipulator simulations on Pinocchio: run scenario files, "
                                "compare controllers, replay and inspect.",
-        epilog="exit status: 0 done, 2 bad input, 3 a run diverged (partial results saved), "
-               "130 interrupted (partial results saved); 'uvms-pin COMMAND --help' for each command")
+        epilog="exit status: 0 done, 2 bad input or a file that cannot be read or written, 3 a run diverged "
+               "(partial results saved), 130 interrupted by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (partial "
+               "results saved); 'uvms-pin COMMAND --help' for each command")
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -36,17 +47,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Run ``uvms-pin`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    previous = None
+    previous = {}
+    INTERRUPTS.reset()
     if threading.current_thread() is threading.main_thread():
-        # Ctrl-C must stop a run cleanly, also when the parent started us with SIGINT ignored.
-        INTERRUPTS.deferring = INTERRUPTS.pending = False
-        previous = signal.signal(signal.SIGINT, INTERRUPTS.handler)
+        # Ctrl-C must stop a run cleanly, also when the parent started us with SIGINT ignored; SIGTERM (a
+        # batch scheduler, timeout) and SIGHUP (a closed terminal) the same way, unless SIGHUP is ignored (nohup).
+        for signum in STOP_SIGNALS:
+            if signum == getattr(signal, "SIGHUP", None) and signal.getsignal(signum) == signal.SIG_IGN:
+                continue
+            previous[signum] = signal.signal(signum, INTERRUPTS.handler)
     try:
         return _main(argv)
+    except BrokenPipeError:         # stdout (or stderr) closed by its reader, outside any echo()
+        silence_stdout()
+        return EXIT_BROKEN_PIPE
     finally:
         INTERRUPTS.deferring = False
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 class _Stderr(logging.StreamHandler):
@@ -84,14 +102,27 @@ def _main(argv) -> int:
 
     try:
         return int(args.func(args))
-    except (OptionalDependencyError, ParameterError, ModelError, StateError, OSError) as exc:
+    except (OptionalDependencyError, ParameterError, ModelError, StateError) as exc:
         error(str(exc))             # each says what to do (a UsageError is a ParameterError)
         return EXIT_USAGE
+    except BrokenPipeError:
+        raise                       # main(): a closed stdout
+    except OSError as exc:          # permissions, a path below a file, a full disk: the file and the fix
+        error(os_error_message(exc))
+        return EXIT_USAGE
+    except MemoryError:
+        error("out of memory; shorten simulation.duration, raise simulation.dt, or run fewer controllers "
+              "at once (--controller)")
+        return EXIT_USAGE
     except KeyboardInterrupt:
-        sys.stderr.write(f"\n{PROG}: interrupted\n")
-        return EXIT_INTERRUPTED
+        return _interrupted()
     except SystemError as exc:
         if not is_interrupt(exc):
             raise
-        sys.stderr.write(f"\n{PROG}: interrupted\n")
-        return EXIT_INTERRUPTED
+        return _interrupted()
+
+
+def _interrupted() -> int:
+    by = "" if INTERRUPTS.name == "SIGINT" else f" by {INTERRUPTS.name}"
+    sys.stderr.write(f"\n{PROG}: interrupted{by}\n")
+    return INTERRUPTS.exit_status

@@ -14,20 +14,35 @@ from pathlib import Path
 from ..config import build, iter_run, spec_toml
 from ..config.uvms import vehicle_figures
 from ..report import RunFolder, default_run_folder, disturbance_text
+from ..sim.results import check_memory
 from . import progress as _progress
-from .common import (EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, INTERRUPTS, PROG, UsageError, add_scenario_args,
-                     load_spec, note, say)
+from .common import (
+    EXIT_DIVERGED,
+    EXIT_OK,
+    INTERRUPTS,
+    PROG,
+    UsageError,
+    add_scenario_args,
+    echo,
+    load_spec,
+    note,
+    say,
+)
 
 __all__ = ["add_parser", "command", "add_run_args", "execute", "CODES"]
 
 #: The exit statuses, for the help of run and compare.
-CODES = ("exit status: 0 done, 2 bad input, 3 a run diverged (partial results saved), "
-         "130 interrupted (partial results saved)")
+CODES = ("exit status: 0 done, 2 bad input, an output folder in use or not empty, or a file that cannot be "
+         "written, 3 a run diverged (partial results saved), 130 interrupted by Ctrl-C, 143 by SIGTERM, 129 by "
+         "SIGHUP (partial results saved)")
 
 
 def add_run_args(p) -> None:
-    """``--out``, ``--format``, ``--no-figures``, ``--quiet``, ``--dry-run``."""
-    p.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>-<timestamp>)")
+    """``--out``, ``--overwrite``, ``--format``, ``--no-figures``, ``--quiet``, ``--dry-run``."""
+    p.add_argument("--out", metavar="DIR", help="output folder, missing or empty (default "
+                                                "runs/<scenario name>-<timestamp>)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the contents of an existing --out folder (refused without it)")
     p.add_argument("--format", dest="formats", nargs="+", default=["png"], metavar="FMT",
                    help="file format(s) of the figures: png (default), svg, pdf, one or several "
                         "(e.g. --format svg pdf; give SCENARIO before it)")
@@ -68,17 +83,25 @@ def execute(args, spec) -> int:
     args.formats = _figure_formats(args)                # a bad --format exits 2 before anything runs
     text = spec_toml(spec)                              # the resolved scenario: exactly what runs
     if args.dry_run:
-        sys.stdout.write(text)
+        echo(text)
         return EXIT_OK
     built = build(spec)                                 # every ParameterError surfaces here, before any file
-    out = Path(args.out) if args.out else default_run_folder(spec.name)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {str(out)!r} exists and is not a folder")
+    layout = built.plant.layout
+    check_memory(spec.duration, spec.simulation.dt, nq=layout.nq, nv=layout.nv, nz=layout.nz, nu=layout.nu,
+                 runs=len(spec.labels), what=f"the scenario {spec.name!r} ({', '.join(spec.labels)})")
     disturbance = disturbance_text(built.plant.disturbance, built.plant.robot.v_names)
-    folder = RunFolder(out, spec.labels, name=spec.name, command=[PROG] + args.argv, scenario_toml=text,
-                       seed=spec.simulation.seed, disturbance=disturbance)
-    note(f"scenario {spec.name!r}: {', '.join(spec.labels)}; {spec.duration:g} s; {disturbance} -> {out}", quiet)
+    out = Path(args.out) if args.out else default_run_folder(spec.name)
+    with RunFolder(out, spec.labels, name=spec.name, command=[PROG] + args.argv, scenario_toml=text,
+                   seed=spec.simulation.seed, disturbance=disturbance,
+                   overwrite=bool(getattr(args, "overwrite", False))) as folder:
+        note(f"scenario {spec.name!r}: {', '.join(spec.labels)}; {spec.duration:g} s; {disturbance} -> {out}",
+             quiet)
+        return _run_into(args, spec, built, folder)
 
+
+def _run_into(args, spec, built, folder: RunFolder) -> int:
+    """Run the controllers of ``spec`` one after the other, saving each into ``folder``; the exit status."""
+    quiet = args.quiet
     results: dict = {}
     bars: dict = {}
     interrupted = False
@@ -88,6 +111,7 @@ def execute(args, spec) -> int:
         INTERRUPTS.check()
         bar = bars.get(label)
         if bar is None:
+            folder.start(label)                        # run.json: this one "running"
             bar = bars[label] = _progress.ProgressBar(label, enabled=None if not quiet else False,
                                                       delay=_progress.PROGRESS_DELAY, label_width=width)
         bar(fraction)
@@ -135,39 +159,49 @@ def _figure_formats(args) -> tuple:
 
 def _add_vehicle_figures(folder: RunFolder, figures: dict) -> None:
     """Put each run's vehicle figures into ``metrics.json`` under ``"vehicle"``."""
-    import json
-
-    from ..report import write_json
+    from ..report import read_json, write_json
 
     path = folder.path / "metrics.json"
-    summary = json.loads(path.read_text(encoding="utf-8"))
+    summary = read_json(path, "metrics file")
     for label, fig in figures.items():
         summary[label]["vehicle"] = fig
     write_json(path, summary)
 
 
 def _conclude(args, folder: RunFolder, results: dict, interrupted: bool, spec=None) -> int:
-    """metrics.json, table.txt, run.json, the table on stdout, the figures, the messages; the exit status."""
+    """metrics.json, table.txt, run.json, the table on stdout, the figures, the messages; the exit status.
+
+    A signal while the files are written waits for them (they are short); one
+    while the figures are drawn stops the figures only. Either way ``run.json``
+    ends with the exit status the command returns.
+    """
     diverged = [label for label, res in results.items() if res.status == "diverged"]
     if interrupted:
-        status, code = "interrupted", EXIT_INTERRUPTED
+        status, code = "interrupted", INTERRUPTS.exit_status
     elif diverged:
         status, code = "diverged", EXIT_DIVERGED
     else:
         status, code = "complete", EXIT_OK
-    table = folder.finish(results, status=status, exit_status=code)
-    figures = vehicle_figures(spec, results) if spec is not None else {}     # {} for a fixed base
+    INTERRUPTS.deferring = True
+    try:
+        table = folder.finish(results, status=status, exit_status=code)
+        if interrupted:
+            folder.record(signal=INTERRUPTS.name)
+        figures = vehicle_figures(spec, results) if spec is not None else {}     # {} for a fixed base
+        if figures:
+            _add_vehicle_figures(folder, figures)
+    finally:
+        INTERRUPTS.deferring = False
+    late = not interrupted and INTERRUPTS.pending          # a signal came while the files were written
     if figures:
-        _add_vehicle_figures(folder, figures)
         rows = [f"  {label}: max position deviation {f['max_position_deviation']:.4g} m, max attitude deviation "
                 f"{f['max_attitude_deviation']:.4g} rad, "
                 + (f"peak thrust {f['peak_thrust']:.4g} N" if f.get("peak_thrust") is not None else
                    f"peak force {f.get('peak_force') or 0:.4g} N (body wrench)") for label, f in figures.items()]
         table = table + "\nvehicle (from its set-point):\n" + "\n".join(rows)
     if not args.quiet:
-        sys.stdout.write(table + "\n")
-    sys.stdout.flush()
-    if not args.no_figures:                # last: derived from the files above, and the slowest part
+        echo(table + "\n")
+    if not args.no_figures and not late:   # last: derived from the files above, and the slowest part
         drawable = {label: res for label, res in results.items() if len(res) >= 2}
         if drawable:
             try:
@@ -175,18 +209,22 @@ def _conclude(args, folder: RunFolder, results: dict, interrupted: bool, spec=No
 
                 paper_figures(drawable, folder.path, formats=args.formats)
             except KeyboardInterrupt:
-                raise
+                late = True
             except Exception as exc:   # figures are derived: never lose the rest for them
                 say(f"warning: figures not drawn: {type(exc).__name__}: {exc}")
+    if late:
+        INTERRUPTS.pending = False
+        code = INTERRUPTS.exit_status
+        folder.record(exit_status=code, signal=INTERRUPTS.name, figures="interrupted: not all drawn")
+        say(f"interrupted by {INTERRUPTS.name} after the results were saved; the figures are not all drawn")
     if not args.quiet:
-        sys.stdout.write(f"results in {folder.path}\n")
-        sys.stdout.flush()
+        echo(f"results in {folder.target}\n")
     for label in diverged:
         say(f"{label} {results[label].message}; the run up to then is saved")
     if interrupted:
         cut = [f"{label} at t = {res.t[-1]:.6g} s" if len(res) else f"{label} before t = 0"
                for label, res in results.items() if res.status == "interrupted"]
-        say(f"interrupted{' (' + ', '.join(cut) + ')' if cut else ''}; everything up to then is saved in "
-            f"{folder.path}")
+        by = "" if INTERRUPTS.name == "SIGINT" else f" by {INTERRUPTS.name}"
+        say(f"interrupted{by}{' (' + ', '.join(cut) + ')' if cut else ''}; everything up to then is saved in "
+            f"{folder.target}")
     return code
-

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import difflib
-import json
 import time
 from pathlib import Path
 
-from .common import EXIT_OK, UsageError, say
+from .common import EXIT_OK, UsageError, echo, say
 
 __all__ = ["add_parser", "command", "load_runs"]
 
@@ -29,9 +28,23 @@ def add_parser(sub) -> None:
     p.set_defaults(func=command)
 
 
+def _entries(run: dict, path: Path) -> dict:
+    """The ``controllers`` of a run.json, each with its ``npz``; ResultsFileError if it is not one."""
+    from ..errors import ResultsFileError
+
+    entries = run.get("controllers") if isinstance(run, dict) else None
+    if not isinstance(entries, dict) or not all(isinstance(e, dict) and isinstance(e.get("npz"), str)
+                                                for e in entries.values()):
+        raise ResultsFileError(f"{str(path)!r} is not the run.json of a uvms_pin run folder (no controllers with "
+                               "their .npz files); restore it, or remove it to view the folder's *.npz files",
+                               path=path)
+    return entries
+
+
 def load_runs(paths, labels):
     """Results to replay and the scenario they came from (a :class:`~uvms_pin.config.Scenario`, or None)."""
     from ..config import Scenario
+    from ..report import read_json
     from ..sim.results import Results
 
     runs, scenario = [], None
@@ -41,8 +54,8 @@ def load_runs(paths, labels):
             files = []
             manifest = p / "run.json"
             if manifest.is_file():
-                entries = json.loads(manifest.read_text()).get("controllers", {})
-                files = [p / e["npz"] for e in entries.values() if (p / e.get("npz", "")).is_file()]
+                entries = _entries(read_json(manifest, "run.json"), manifest)
+                files = [p / e["npz"] for e in entries.values() if (p / e["npz"]).is_file()]
             if not files:
                 files = sorted(p.glob("*.npz"))
             if not files:
@@ -89,7 +102,7 @@ def command(args) -> int:
     if args.html:
         path = viz.export_html(args.html, runs, arm=arm, speed=args.speed, fps=args.fps, events=events,
                                title=title)
-        print(f"HTML animation: {path}")
+        echo(f"HTML animation: {path}\n")
         return EXIT_OK
     viewer = viz.play_comparison(runs, arm=arm, speed=args.speed, fps=args.fps, events=events,
                                  open_browser=False if args.no_browser else None, wait=args.wait)

@@ -30,13 +30,20 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError, StateError
+from ..errors import (
+    InsufficientMemoryError,
+    ParameterError,
+    ResultsFileError,
+    StateError,
+)
 
-__all__ = ["Results", "atomic_write", "STATUSES", "FORMAT"]
+__all__ = ["Results", "atomic_write", "TEMPORARY_GLOB", "STATUSES", "FORMAT", "memory_needed", "available_memory",
+           "check_memory"]
 
 #: Allowed values of ``meta["status"]``.
 STATUSES = ("complete", "diverged", "interrupted")
@@ -66,11 +73,20 @@ def _check_meta(meta) -> dict:
     return meta
 
 
+#: The names :func:`atomic_write` gives its temporary files (``.<name>.<random>.tmp``), for cleaning up
+#: after a process that was killed while writing.
+TEMPORARY_GLOB = ".*.tmp"
+
+
 def atomic_write(path, write) -> Path:
     """Call ``write(file)`` on a temporary file next to ``path``, then move it onto ``path``.
 
     An interrupted or failed write leaves no half file: ``path`` either keeps its
-    old content or gets the whole new one. ``write`` receives a binary file.
+    old content or gets the whole new one. ``write`` receives a binary file. An
+    operating-system error that names no file (a full disk) is raised again
+    naming ``path``. A process killed before the end (``kill -9``) can leave
+    its temporary file (:data:`TEMPORARY_GLOB`); the next run into the folder
+    removes it (:func:`uvms_pin.folders.clean_leftovers`).
     """
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
@@ -84,11 +100,14 @@ def atomic_write(path, write) -> Path:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and exc.filename is None and exc.errno is not None:
+            # a write that failed (ENOSPC, EIO) names no file: name the one being written
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
         raise
     return path
 
@@ -263,32 +282,55 @@ class Results:
 
     @classmethod
     def load(cls, path) -> "Results":
-        """Read a file written by :meth:`save` (format 2, or 1 of earlier versions); bit-identical arrays."""
+        """Read a file written by :meth:`save` (format 2, or 1 of earlier versions); bit-identical arrays.
+
+        Raises
+        ------
+        FileNotFoundError
+            ``path`` does not exist.
+        ResultsFileError
+            The file is truncated, corrupt or not a uvms_pin results file (the message names it).
+        """
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"results file not found: {str(path)!r}")
-        with np.load(path, allow_pickle=False) as z:
-            fmt = str(z["format"]) if "format" in z.files else ""
-            if fmt == FORMAT_V1:
-                need = ("t", "q", "v", "I", "u", "q_d", "v_d", "p", "p_d", "w1_norm", "w2_norm", "delta")
-                missing = [k for k in need if k not in z.files]
-                if missing:
-                    raise StateError(f"{path.name} lacks the arrays {missing}")
-                kw = {k: z[k] for k in need}
-                kw["z"] = kw.pop("I")
-                kw["signals"] = {"w1_norm": kw.pop("w1_norm"), "w2_norm": kw.pop("w2_norm")}
-                return cls(**kw, controller=str(z["controller"]),
-                           joint_names=tuple(str(s) for s in z["joint_names"]), meta=json.loads(str(z["meta"])))
-            if fmt != FORMAT:
-                raise StateError(f"{path.name} is not a uvms_pin results file (format {fmt!r}, "
-                                 f"expected {FORMAT!r})")
-            missing = [k for k in _ARRAYS if k not in z.files]
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return cls._from_npz(z, path)
+        except ResultsFileError:
+            raise
+        except (OSError, EOFError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as exc:
+            # a truncated or corrupt archive, a non-npz file, bad JSON in meta, an inconsistent array
+            raise ResultsFileError(
+                f"{str(path)!r} is not a readable uvms_pin results file ({type(exc).__name__}: {exc}); it is "
+                "truncated or corrupt (e.g. written by a run that was killed, or copied in part): rerun the run "
+                "that wrote it (uvms-pin run <its folder> repeats it) or remove the file", path=path) from None
+
+    @classmethod
+    def _from_npz(cls, z, path: Path) -> "Results":
+        fmt = str(z["format"]) if "format" in z.files else ""
+        if fmt == FORMAT_V1:
+            need = ("t", "q", "v", "I", "u", "q_d", "v_d", "p", "p_d", "w1_norm", "w2_norm", "delta")
+            missing = [k for k in need if k not in z.files]
             if missing:
-                raise StateError(f"{path.name} lacks the arrays {missing}")
-            kw = {k: z[k] for k in _ARRAYS}
-            sig = {str(k): z[f"signal:{k}"] for k in z["signal_names"]}
-            names = {k: tuple(str(s) for s in z[k]) for k in ("joint_names", "q_names", "z_names", "u_names")}
-            return cls(**kw, signals=sig, controller=str(z["controller"]), **names, meta=json.loads(str(z["meta"])))
+                raise ResultsFileError(f"{str(path)!r} lacks the arrays {missing}: it is incomplete; rerun the "
+                                       "run that wrote it", path=path)
+            kw = {k: z[k] for k in need}
+            kw["z"] = kw.pop("I")
+            kw["signals"] = {"w1_norm": kw.pop("w1_norm"), "w2_norm": kw.pop("w2_norm")}
+            return cls(**kw, controller=str(z["controller"]),
+                       joint_names=tuple(str(s) for s in z["joint_names"]), meta=json.loads(str(z["meta"])))
+        if fmt != FORMAT:
+            raise ResultsFileError(f"{str(path)!r} is not a uvms_pin results file (format {fmt!r}, expected "
+                                   f"{FORMAT!r}); give a .npz written by uvms_pin (Results.save)", path=path)
+        missing = [k for k in _ARRAYS if k not in z.files]
+        if missing:
+            raise ResultsFileError(f"{str(path)!r} lacks the arrays {missing}: it is incomplete; rerun the run "
+                                   "that wrote it", path=path)
+        kw = {k: z[k] for k in _ARRAYS}
+        sig = {str(k): z[f"signal:{k}"] for k in z["signal_names"]}
+        names = {k: tuple(str(s) for s in z[k]) for k in ("joint_names", "q_names", "z_names", "u_names")}
+        return cls(**kw, signals=sig, controller=str(z["controller"]), **names, meta=json.loads(str(z["meta"])))
 
     def columns(self) -> list:
         """CSV column names: ``t, q1.., v1.., I1.. (or z1..), u1.., u_cmd1.., q_d1.., v_d1.., x, y, z,
@@ -321,3 +363,82 @@ class Results:
             np.savetxt(f, data, fmt="%.17g", delimiter=",", header=header, comments="")
 
         return atomic_write(path, write)
+
+
+# ----------------------------------------------------------------------------- memory
+def memory_needed(samples: int, *, nq: int, nv: int, nz: int, nu: int, signals: int = 2, runs: int = 1) -> int:
+    """Bytes of the float64 arrays a simulation holds: ``runs`` finished Results plus one run's working copies.
+
+    One Results of ``samples`` rows has ``1 + 2 nq + 3 nv + nz + 2 nu + 6 + signals``
+    columns (:meth:`Results.columns`) of 8 bytes. While a run goes, its
+    buffers, the Results built from them and the table of :meth:`Results.to_csv`
+    add two more of the same size. So the figure is ``(runs + 2) * samples *
+    columns * 8``: what :func:`uvms_pin.config.run` (which keeps every
+    controller's run) needs at its peak, give or take the plant's small scratch.
+
+    Parameters
+    ----------
+    samples : int
+        Rows of one run: ``round(duration / dt) + 1``.
+    nq, nv, nz, nu : int
+        Widths of the state layout (:class:`uvms_pin.plant.StateLayout`).
+    signals : int
+        Controller signals stored per row (2: the RBF weight norms of the NN controllers).
+    runs : int
+        Runs kept in memory (the controllers of a comparison).
+
+    Returns
+    -------
+    int
+        Bytes (a Python int: exact also for absurd sizes, e.g. ``dt = 1e-300``).
+    """
+    columns = 1 + 2 * nq + 3 * nv + nz + 2 * nu + 6 + signals
+    return (int(runs) + 2) * int(samples) * columns * 8
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new run (psutil's ``available`` if installed, else the free pages), or None.
+
+    None where neither can be asked (then no run is refused for memory).
+    """
+    try:
+        import psutil
+
+        return int(psutil.virtual_memory().available)
+    except ImportError:
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def check_memory(duration: float, dt: float, *, nq: int, nv: int, nz: int, nu: int, signals: int = 2,
+                 runs: int = 1, what: str = "the run") -> int:
+    """Refuse, before it starts, a run whose arrays cannot fit in the memory available; returns the bytes needed.
+
+    Parameters
+    ----------
+    duration, dt : float
+        Simulated time and step (s); ``samples = round(duration / dt) + 1``.
+    nq, nv, nz, nu, signals, runs
+        As :func:`memory_needed`.
+    what : str
+        Names the run in the message.
+
+    Raises
+    ------
+    InsufficientMemoryError
+        :func:`memory_needed` exceeds :func:`available_memory`; the message gives
+        both figures (GB) and what to change.
+    """
+    samples = int(round(float(duration) / float(dt))) + 1
+    needed = memory_needed(samples, nq=nq, nv=nv, nz=nz, nu=nu, signals=signals, runs=runs)
+    free = available_memory()
+    if free is not None and needed > free:
+        raise InsufficientMemoryError(
+            f"{what} needs {needed / 1e9:.3g} GB of memory for its arrays ({samples:.4g} samples of "
+            f"dt = {dt:g} s over {duration:g} s, {runs} run(s)) but {free / 1e9:.3g} GB are available; shorten "
+            "simulation.duration, raise simulation.dt, or run fewer controllers at once (--controller)",
+            needed=needed, available=free)
+    return needed

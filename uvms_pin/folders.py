@@ -1,0 +1,210 @@
+"""Output folders that runs can share safely: a lock, the leftovers of killed runs, whole-folder replacement.
+
+:class:`FolderLock` stops a second run from writing into a folder in use;
+:func:`clean_leftovers` removes what a killed run left (temporary files of
+:func:`~uvms_pin.sim.results.atomic_write`, staging copies); :func:`stage_folder`
+and :func:`replace_folder` replace a folder whole (write a fresh one beside
+it, then swap it in), as the examples do with their ``out/...`` folders.
+:func:`check_folder_path` and :func:`empty_folder` are the checks of an
+output folder named on a command line. :class:`uvms_pin.report.RunFolder` uses them all.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .errors import OutputFolderError
+from .sim.results import TEMPORARY_GLOB
+
+__all__ = ["FolderLock", "clean_leftovers", "stage_folder", "replace_folder", "check_folder_path", "empty_folder"]
+
+log = logging.getLogger(__name__)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True                     # someone else's process (or no way to ask): assume alive
+    return True
+
+
+class FolderLock:
+    """An exclusive lock on an output folder, so that a second run never writes into a folder in use.
+
+    The lock is the file ``.<folder name>.lock`` beside the folder (so that it
+    outlives the folder being replaced), locked with ``fcntl.flock`` and
+    holding the pid of its owner. The operating system releases the lock when
+    its process ends, however it ends (``kill -9`` too): a lock file left by a
+    dead process is simply taken over (with a warning naming that pid). Where
+    ``fcntl`` does not exist (Windows) the lock file records the pid but locks
+    nothing.
+
+    Parameters
+    ----------
+    folder : path
+        The folder to lock (it need not exist; its parent must).
+
+    Raises
+    ------
+    OutputFolderError
+        From :meth:`acquire`: another process holds the lock (the message names it and its pid).
+    """
+
+    def __init__(self, folder):
+        folder = Path(os.path.abspath(folder))
+        self.folder = folder
+        self.path = folder.parent / f".{folder.name}.lock"
+        self._file = None
+
+    def acquire(self) -> "FolderLock":
+        """Take the lock (without waiting); returns self."""
+        try:
+            import fcntl
+        except ImportError:             # pragma: no cover - Windows
+            fcntl = None
+        while self._file is None:
+            f = open(self.path, "a+", encoding="ascii")
+            try:
+                if fcntl is not None:
+                    fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                f.seek(0)
+                holder = f.read().strip() or "?"
+                f.close()
+                raise OutputFolderError(
+                    f"the output folder {str(self.folder)!r} is in use by another run (pid {holder}, lock file "
+                    f"{str(self.path)!r}); wait for it to end, or choose another folder", path=self.folder) from None
+            except BaseException:
+                f.close()
+                raise
+            try:
+                on_disk, mine = os.stat(self.path), os.fstat(f.fileno())
+                same = (on_disk.st_dev, on_disk.st_ino) == (mine.st_dev, mine.st_ino)
+            except OSError:
+                same = False
+            if not same:                 # its owner removed it as we opened it: take the new one
+                f.close()
+                continue
+            f.seek(0)
+            old = f.read().strip()
+            if old.isdigit() and int(old) != os.getpid() and not _pid_alive(int(old)):
+                log.warning("taking over the lock of %s left by pid %s, which is no longer running",
+                            self.folder, old)
+            f.seek(0)
+            f.truncate()
+            f.write(f"{os.getpid()}\n")
+            f.flush()
+            self._file = f
+        return self
+
+    def release(self) -> None:
+        """Remove the lock file and release the lock (idempotent)."""
+        if self._file is None:
+            return
+        try:
+            os.unlink(self.path)
+        except OSError:
+            pass
+        self._file.close()
+        self._file = None
+
+    @property
+    def held(self) -> bool:
+        """True while this object holds the lock."""
+        return self._file is not None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
+
+
+def _siblings(folder: Path, kind: str) -> list:
+    """The staging (``kind="new"``) or retired (``"old"``) copies of ``folder`` left beside it."""
+    return sorted(folder.parent.glob(f".{folder.name}.{kind}-*"))
+
+
+def clean_leftovers(folder) -> list:
+    """Remove what killed runs leave in and beside ``folder``: temporary files, staging and retired copies.
+
+    Call it only while holding the folder's :class:`FolderLock`. Returns the paths removed.
+    """
+    folder = Path(os.path.abspath(folder))
+    gone = []
+    if folder.is_dir():
+        for p in folder.glob(TEMPORARY_GLOB):
+            if p.is_file():
+                p.unlink()
+                gone.append(p)
+    for p in _siblings(folder, "new") + _siblings(folder, "old"):
+        shutil.rmtree(p, ignore_errors=True)
+        gone.append(p)
+    return gone
+
+
+def stage_folder(folder) -> Path:
+    """A fresh empty folder beside ``folder`` (``.<name>.new-<random>``) to write a replacement into."""
+    folder = Path(os.path.abspath(folder))
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    staged = Path(tempfile.mkdtemp(prefix=f".{folder.name}.new-", dir=folder.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(staged, 0o777 & ~umask)          # mkdtemp makes 0700; give a folder's usual permissions
+    return staged
+
+
+def replace_folder(staged, folder) -> Path:
+    """Swap the complete folder ``staged`` in as ``folder``: rename the old one away, rename the new one in,
+    delete the old one. Returns ``folder``.
+
+    ``folder`` is, at every moment, either the whole old folder or the whole new
+    one (it is missing only between two renames). Both must be on one file system.
+    """
+    staged, folder = Path(staged), Path(os.path.abspath(folder))
+    old = None
+    if folder.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{folder.name}.old-", dir=folder.parent))
+        os.replace(folder, old / folder.name)
+    os.replace(staged, folder)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return folder
+
+
+def check_folder_path(folder: Path) -> None:
+    """OutputFolderError if ``folder`` is a file or lies below one."""
+    if folder.exists() and not folder.is_dir():
+        raise OutputFolderError(f"the output folder {str(folder)!r} exists and is not a folder; choose another",
+                                path=folder)
+    for parent in Path(os.path.abspath(folder)).parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputFolderError(f"the output folder {str(folder)!r} lies below {str(parent)!r}, which is "
+                                        "a file, not a folder; choose another folder", path=folder)
+            break
+
+
+def empty_folder(folder: Path, overwrite: bool) -> None:
+    """Check that ``folder`` is missing or empty; with ``overwrite``, empty it."""
+    if not folder.is_dir():
+        return
+    contents = sorted(folder.iterdir())
+    if contents and not overwrite:
+        shown = ", ".join(p.name for p in contents[:5]) + (", ..." if len(contents) > 5 else "")
+        raise OutputFolderError(
+            f"the output folder {str(folder)!r} exists and is not empty ({len(contents)} entries: {shown}); "
+            "choose another folder, or replace its contents with --overwrite (RunFolder(..., overwrite=True))",
+            path=folder)
+    for p in contents:
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
