@@ -102,7 +102,7 @@ def main(argv=None) -> int:
     controllers = paper_controllers()
     out = RunFolder(args.out, list(controllers), name="paper",
                     command=["examples/track_helix.py"] + list(sys.argv[1:] if argv is None else argv),
-                    disturbance=disturbance)
+                    disturbance=disturbance, replace=True)     # a fresh folder, swapped in whole at close()
     results = run(controllers, plant, reference, args.dt, args.control_period, out)
     table = out.finish(results, status="complete" if all(r.status == "complete" for r in results.values())
                        else "diverged")             # metrics.json, table.txt, run.json
@@ -125,7 +125,7 @@ def main(argv=None) -> int:
         from uvms_pin.plotting import paper_figures
 
         paths = paper_figures(results, out.path, formats=formats)
-        print(f"\n{len(paths)} figures in {out.path}/")
+        print(f"\n{len(paths)} figures in {out.target}/")
         if args.update_readme:
             update_readme("table", table, out.path / f"fig5_tracking_error.{formats[0]}")
 
@@ -134,11 +134,12 @@ def main(argv=None) -> int:
     runs = list(results.values())
     try:
         html = viz.export_html(out.path / "comparison.html", runs, arm=plant.arm, helix=runs[0].p_d, events=events)
-        print(f"self-contained animation (open in a browser): {html}")
+        print(f"self-contained animation (open in a browser): {out.target / html.name}")
         if args.meshcat:
             viz.play_comparison(runs, arm=plant.arm, helix=runs[0].p_d, events=events, speed=args.speed)
     except up.OptionalDependencyError as exc:
         print(f"(no Meshcat animation: {exc})")
+    out.close()                                        # the new folder replaces the old one whole
     print(f"results, metrics.json and table.txt in {out.path}/")
     return 0
 

@@ -33,6 +33,7 @@ from uvms_pin import report
 from uvms_pin.config import uvms_metrics, vehicle_deviation
 from uvms_pin.control import StationKeeping, UVMSController
 from uvms_pin.disturbance import VehicleWrench, paper_disturbance
+from uvms_pin.folders import replacing
 from uvms_pin.paper import paper_controllers
 from uvms_pin.reference import UVMSReference
 from uvms_pin.vehicle import load_vehicle
@@ -175,13 +176,13 @@ def main(argv=None) -> dict:
         print(f"  {label:<10} {time.perf_counter() - t0:6.2f} s wall, status {runs[label].status}")
     text = tables(runs, reference, plant.robot.vehicle.thrusters)
     print(text)
-    args.out.mkdir(parents=True, exist_ok=True)
-    report.write_text(args.out / "table.txt", text + "\n")
-    for label, r in runs.items():
-        r.save(args.out / f"{report.file_stem(label, set())}.npz")
-    if not args.no_figures:
-        for p in figures(plant, runs, args.out, reference):
-            print(f"wrote {p}")
+    with replacing(args.out) as out:            # a fresh folder, swapped in whole at the end
+        report.write_text(out / "table.txt", text + "\n")
+        for label, r in runs.items():
+            r.save(out / f"{report.file_stem(label, set())}.npz")
+        if not args.no_figures:
+            for p in figures(plant, runs, out, reference):
+                print(f"wrote {args.out / p.name}")
     if args.update_readme:
         readme = ROOT / "README.md"
         text_md = readme.read_text()

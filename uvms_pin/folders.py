@@ -15,12 +15,15 @@ import logging
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import OutputFolderError
 from .sim.results import TEMPORARY_GLOB
 
-__all__ = ["FolderLock", "clean_leftovers", "stage_folder", "replace_folder", "check_folder_path", "empty_folder"]
+__all__ = ["FolderLock", "clean_leftovers", "stage_folder", "replace_folder", "replacing", "check_folder_path",
+           "empty_folder"]
 
 log = logging.getLogger(__name__)
 
@@ -177,6 +180,32 @@ def replace_folder(staged, folder) -> Path:
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
     return folder
+
+
+@contextmanager
+def replacing(folder) -> Iterator[Path]:
+    """Replace ``folder`` whole: lock it, yield a fresh folder beside it to write into, then swap that in.
+
+    ::
+
+        with replacing("out/station_keeping") as new:
+            report.write_text(new / "table.txt", text)
+
+    If the block raises, the fresh folder is deleted and ``folder`` keeps its
+    previous content, complete. A second run into the same folder meanwhile is
+    refused (:class:`FolderLock`).
+    """
+    check_folder_path(Path(folder))
+    Path(os.path.abspath(folder)).parent.mkdir(parents=True, exist_ok=True)
+    with FolderLock(folder):
+        clean_leftovers(folder)
+        staged = stage_folder(folder)
+        try:
+            yield staged
+        except BaseException:
+            shutil.rmtree(staged, ignore_errors=True)
+            raise
+        replace_folder(staged, folder)
 
 
 def check_folder_path(folder: Path) -> None:
