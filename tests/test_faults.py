@@ -186,18 +186,28 @@ def test_run_json_is_rewritten_as_each_controller_starts_and_is_saved(tmp_path, 
 # ----------------------------------------------------------------------------- output folders
 def test_an_existing_out_folder_is_refused_unless_overwrite(tmp_path, capsys):
     out = tmp_path / "taken"
-    out.mkdir()
+    assert cli.main(["run", "paper", "-c", "PD", "--out", str(out)] + SHORT) == 0
     (out / "old.npz").write_bytes(b"from another run")
-    assert cli.main(["run", "paper", "-c", "PD", "--out", str(out)] + SHORT) == 2
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert cli.main(["run", "paper", "-c", "NN", "--out", str(out)] + SHORT) == 2
     err = capsys.readouterr().err
     assert f"the output folder {str(out)!r} exists and is not empty" in err and "--overwrite" in err
-    assert sorted(p.name for p in out.iterdir()) == ["old.npz"]           # untouched
-    assert cli.main(["run", "paper", "-c", "PD", "--out", str(out), "--overwrite"] + SHORT) == 0
-    assert "old.npz" not in {p.name for p in out.iterdir()}               # no file the metadata does not list
-    run = json.loads((out / "run.json").read_text())
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before      # untouched
+    assert cli.main(["run", "paper", "-c", "NN", "--out", str(out), "--overwrite"] + SHORT) == 0
+    run = json.loads((out / "run.json").read_text())                      # no file the metadata does not list
     listed = {"run.json", "scenario.toml", "metrics.json", "table.txt"} | {
         e[k] for e in run["controllers"].values() for k in ("npz", "csv")}
-    assert {p.name for p in out.iterdir()} == listed
+    assert {p.name for p in out.iterdir()} == listed == {"run.json", "scenario.toml", "metrics.json", "table.txt",
+                                                         "nn.npz", "nn.csv"}
+
+
+def test_overwrite_empties_run_folders_only(tmp_path, capsys):
+    mine = tmp_path / "notes"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("months of work")
+    assert cli.main(["run", "paper", "-c", "PD", "--out", str(mine), "--overwrite"] + SHORT) == 2
+    assert "is not a run folder (no run.json" in capsys.readouterr().err
+    assert (mine / "thesis.tex").read_text() == "months of work"
 
 
 def test_a_folder_in_use_is_refused_naming_it_and_the_pid(tmp_path, capsys):
@@ -225,6 +235,19 @@ def test_a_stale_lock_and_leftover_temporaries_are_taken_over(tmp_path, caplog):
     finally:
         folder.close()
     assert not (tmp_path / ".left.lock").exists()
+
+
+def test_a_folder_in_an_unwritable_parent_is_locked_from_inside(tmp_path, monkeypatch):
+    import uvms_pin.folders as folders
+
+    out = tmp_path / "mount"
+    out.mkdir()
+    monkeypatch.setattr(folders.os, "access", lambda path, mode: Path(path) != tmp_path)   # only out is writable
+    with RunFolder(out, ["PD"], name="x") as folder:                     # the lock inside: still "empty"
+        assert folder.lock.path == out / folders.LOCK_INSIDE and folder.lock.path.is_file()
+        with pytest.raises(OutputFolderError, match="in use by another run"):
+            FolderLock(out).acquire()
+    assert sorted(p.name for p in out.iterdir()) == ["run.json"]
 
 
 def test_replacing_a_folder_swaps_it_whole_or_not_at_all(tmp_path):

@@ -27,6 +27,9 @@ __all__ = ["FolderLock", "clean_leftovers", "stage_folder", "replace_folder", "r
 
 log = logging.getLogger(__name__)
 
+#: The lock file's name inside a folder whose parent is not writable (see :class:`FolderLock`).
+LOCK_INSIDE = ".uvms-pin.lock"
+
 
 def _pid_alive(pid: int) -> bool:
     try:
@@ -42,7 +45,8 @@ class FolderLock:
     """An exclusive lock on an output folder, so that a second run never writes into a folder in use.
 
     The lock is the file ``.<folder name>.lock`` beside the folder (so that it
-    outlives the folder being replaced), locked with ``fcntl.flock`` and
+    outlives the folder being replaced; inside it, as :data:`LOCK_INSIDE`, when
+    only the folder is writable, not its parent), locked with ``fcntl.flock`` and
     holding the pid of its owner. The operating system releases the lock when
     its process ends, however it ends (``kill -9`` too): a lock file left by a
     dead process is simply taken over (with a warning naming that pid). Where
@@ -64,6 +68,8 @@ class FolderLock:
         folder = Path(os.path.abspath(folder))
         self.folder = folder
         self.path = folder.parent / f".{folder.name}.lock"
+        if folder.is_dir() and not os.access(folder.parent, os.W_OK) and os.access(folder, os.W_OK):
+            self.path = folder / LOCK_INSIDE
         self._file = None
 
     def acquire(self) -> "FolderLock":
@@ -73,7 +79,10 @@ class FolderLock:
         except ImportError:             # pragma: no cover - Windows
             fcntl = None
         while self._file is None:
-            f = open(self.path, "a+", encoding="ascii")
+            try:
+                f = open(self.path, "a+", encoding="ascii")     # noqa: SIM115 - held until release()
+            except OSError as exc:      # the folder's parent is not writable, or is a file: name the folder
+                raise OSError(exc.errno, exc.strerror, str(self.folder)) from exc
             try:
                 if fcntl is not None:
                     fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -222,15 +231,26 @@ def check_folder_path(folder: Path) -> None:
 
 
 def empty_folder(folder: Path, overwrite: bool) -> None:
-    """Check that ``folder`` is missing or empty; with ``overwrite``, empty it."""
+    """Check that ``folder`` is missing or empty; with ``overwrite``, empty it if it is a run folder.
+
+    Only a folder holding a ``run.json`` (a run folder) is emptied: a mistyped
+    ``--out`` naming some other folder is refused, never wiped.
+    """
     if not folder.is_dir():
         return
-    contents = sorted(folder.iterdir())
-    if contents and not overwrite:
-        shown = ", ".join(p.name for p in contents[:5]) + (", ..." if len(contents) > 5 else "")
+    contents = sorted(p for p in folder.iterdir() if p.name != LOCK_INSIDE)
+    if not contents:
+        return
+    shown = ", ".join(p.name for p in contents[:5]) + (", ..." if len(contents) > 5 else "")
+    if not overwrite:
         raise OutputFolderError(
             f"the output folder {str(folder)!r} exists and is not empty ({len(contents)} entries: {shown}); "
             "choose another folder, or replace its contents with --overwrite (RunFolder(..., overwrite=True))",
+            path=folder)
+    if not (folder / "run.json").is_file():
+        raise OutputFolderError(
+            f"the output folder {str(folder)!r} is not a run folder (no run.json among its {len(contents)} "
+            f"entries: {shown}); --overwrite empties run folders only: choose another folder, or empty it yourself",
             path=folder)
     for p in contents:
         if p.is_dir() and not p.is_symlink():

@@ -4,17 +4,20 @@
 table, the campaign summary, ``uvms-pin info``). :class:`RunFolder` writes one
 folder per run::
 
-    folder = RunFolder("runs/try1", ["PD", "NN"], name="paper", command=sys.argv)
-    for label, res in runs.items():
-        folder.save(label, res)                  # <stem>.npz and <stem>.csv, as each run finishes
-    table = folder.finish(runs, status="complete")   # metrics.json, table.txt, run.json
+    with RunFolder("runs/try1", ["PD", "NN"], name="paper", command=sys.argv) as folder:   # locked till the end
+        for label, res in runs.items():
+            folder.save(label, res)              # <stem>.npz and <stem>.csv, as each run finishes
+        table = folder.finish(runs, status="complete")   # metrics.json, table.txt, run.json
 
 A run folder holds ``scenario.toml`` (when the run was built from one, written
 before the run starts), per controller ``<stem>.npz`` and ``<stem>.csv``,
 ``metrics.json`` (``metrics.summarize`` of every run), ``table.txt``
 (:func:`comparison_table`) and ``run.json`` (the status of each controller,
 the command, the times, :func:`provenance` and the disturbance in words).
-Every file is written atomically.
+Every file is written atomically, and ``run.json`` is rewritten as each
+controller starts and is saved. The folder is locked while the run writes it
+and must be missing or empty (or ``overwrite=True``); ``replace=True`` writes a
+fresh folder and swaps it in whole at the end (:mod:`uvms_pin.folders`).
 
 :func:`provenance` is what a paper quoting a number needs to say where it came
 from: the versions of uvms_pin, Pinocchio, NumPy, numba and Python, the

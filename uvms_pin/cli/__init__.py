@@ -26,6 +26,21 @@ attitude (rad) deviation from the set-point and the peak thrust (N)),
 ``table.txt``, the paper-style figures (``--no-figures`` to
 skip) and ``run.json`` (status of each controller, the command, the times).
 Every file is written atomically: an interrupted write leaves no half file.
+``run.json`` is rewritten when each controller starts ("running") and when it
+is saved, so it is true whenever the run ends, ``kill -9`` included.
+
+An explicit ``--out`` folder must be missing or empty (``--overwrite``
+replaces its contents); while a run writes into a folder, a lock
+(``.<folder>.lock`` beside it) refuses a second run into it. What a killed
+run left there (temporary ``.*.tmp`` files) is removed by the next run into
+the folder. Before a run starts, the memory its arrays need is estimated
+(:func:`uvms_pin.sim.results.check_memory`) and a run that cannot fit is
+refused with the figure.
+
+SIGTERM (a batch scheduler's or ``timeout``'s) and SIGHUP (a closed terminal,
+unless ignored by ``nohup``) stop a run as Ctrl-C does. A reader that closes
+stdout early (``uvms-pin compare | head -1``) is not an error: the output is
+dropped and the command carries on to the end, with its own exit status.
 
 Exit status:
 
@@ -34,10 +49,14 @@ Exit status:
 1    ``campaign`` only: samples could not be run (a worker died); ``--resume`` runs them
 2    bad input: unknown key, wrong type, value out of range, a file that does not
      exist, a bad command line, a missing optional dependency (the message says how
-     to install it)
+     to install it); an output folder that is not empty, in use, not writable or
+     below a file; a full disk; a corrupt or truncated result file or ``run.json``;
+     a run too large for the memory available (the message names the file or the
+     figure, and the fix)
 3    a run diverged (non-finite state, or beyond ``simulation.bounds``): everything
      up to the last valid sample is saved, with status "diverged"
 130  interrupted (Ctrl-C): everything up to then is saved, with status "interrupted"
+143  the same, stopped by SIGTERM (129: by SIGHUP); ``run.json`` records the signal
 ===  ===============================================================================
 
 Progress bars (with an ETA, also for campaigns) go to stderr, only on a
@@ -51,8 +70,9 @@ One module per command (:mod:`~.run`, :mod:`~.compare`, :mod:`~.view`,
 imports this package.
 """
 
-from .common import EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from .common import EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE
 from .main import build_parser, main
 from .progress import ProgressBar
 
-__all__ = ["main", "build_parser", "ProgressBar", "EXIT_OK", "EXIT_USAGE", "EXIT_DIVERGED", "EXIT_INTERRUPTED"]
+__all__ = ["main", "build_parser", "ProgressBar", "EXIT_OK", "EXIT_USAGE", "EXIT_DIVERGED", "EXIT_INTERRUPTED",
+           "EXIT_TERMINATED"]

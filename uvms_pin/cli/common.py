@@ -1,4 +1,4 @@
-"""What every command shares: exit statuses, messages, Ctrl-C handling, the scenario arguments."""
+"""What every command shares: exit statuses, messages, signal handling, OS errors in words, the scenario arguments."""
 
 from __future__ import annotations
 
@@ -110,7 +110,11 @@ def os_error_message(exc: OSError) -> str:
 
 # ----------------------------------------------------------------------------- Ctrl-C
 class Interrupts:
-    """SIGINT handling: deferred while a simulation runs, immediate elsewhere.
+    """SIGINT, SIGTERM and SIGHUP handling: deferred while a simulation runs, immediate elsewhere.
+
+    The three signals stop a run the same way (everything computed is saved);
+    the first one received gives the exit status, ``128 + signal``
+    (:attr:`exit_status`: 130, 143, 129).
 
     A KeyboardInterrupt raised by a signal handler while compiled (numba) code
     calls back into Python surfaces as a SystemError, not as a

@@ -6,7 +6,7 @@ import difflib
 import time
 from pathlib import Path
 
-from .common import EXIT_OK, UsageError, echo, say
+from .common import EXIT_OK, INTERRUPTS, UsageError, echo, say
 
 __all__ = ["add_parser", "command", "load_runs"]
 
@@ -110,8 +110,8 @@ def command(args) -> int:
     try:
         while True:
             time.sleep(3600)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:           # Ctrl-C is how the replay ends (0); SIGTERM or SIGHUP stop it (143, 129)
         pass
     finally:
         viewer.close()
-    return EXIT_OK
+    return EXIT_OK if INTERRUPTS.name == "SIGINT" else INTERRUPTS.exit_status
