@@ -143,9 +143,29 @@ def test_sigterm_and_sighup_stop_like_ctrl_c_with_their_own_exit_status():
         stops.handler(signal.SIGINT, None)
     assert (stops.exit_status, stops.name) == (143, "SIGTERM")           # the first signal names the end
     stops.reset()
-    with pytest.raises(KeyboardInterrupt):
+    with stops.held():                                                   # while a file is saved: they wait
         stops.handler(signal.SIGHUP, None)
-    assert stops.exit_status == 129
+        stops.handler(signal.SIGINT, None)
+    assert stops.pending and stops.exit_status == 129
+
+
+def test_signals_during_a_save_wait_for_it_and_stop_the_run_after(tmp_path, monkeypatch, capsys):
+    to_csv = Results.to_csv
+
+    def signalled(res, path):
+        INTERRUPTS.handler(signal.SIGTERM, None)                        # two signals land mid-write
+        INTERRUPTS.handler(signal.SIGTERM, None)
+        return to_csv(res, path)
+
+    monkeypatch.setattr(Results, "to_csv", signalled)
+    out = tmp_path / "held"
+    assert cli.main(["compare", "paper", "-c", "PD", "-c", "NN", "--out", str(out)] + SHORT) == 143
+    assert statuses(out) == {"PD": "complete", "NN": "not run"}          # stopped before NN started
+    run = json.loads((out / "run.json").read_text())
+    assert (run["status"], run["exit_status"], run["signal"]) == ("interrupted", 143, "SIGTERM")
+    pd = Results.load(out / "pd.npz")
+    assert np.array_equal(np.loadtxt(out / "pd.csv", delimiter=",", skiprows=1, ndmin=2), pd.table())
+    assert temporaries(out) == [] and "interrupted by SIGTERM" in capsys.readouterr().err
 
 
 def test_a_campaign_stopped_by_sigterm_exits_143(monkeypatch, capsys):

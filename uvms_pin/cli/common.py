@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import re
@@ -129,20 +130,35 @@ class Interrupts:
         self.deferring = False
         self.pending = False
         self.signum = None
+        self.holds = 0
 
     def reset(self) -> None:
         """Forget any signal received (at the start of a command)."""
         self.deferring = self.pending = False
         self.signum = None
+        self.holds = 0
 
     def handler(self, signum, frame):
         """The handler of SIGINT, SIGTERM and SIGHUP: all stop a run the same way (the first one names it)."""
         if self.signum is None:
             self.signum = signum
-        if self.deferring and not self.pending:
+        if self.holds or (self.deferring and not self.pending):
             self.pending = True
             return
         raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def held(self):
+        """A block during which signals only wait, however many come: the short writes of saved files.
+
+        A file being saved is never cut by a second Ctrl-C; :meth:`check` (or
+        :attr:`pending`) sees the signal after the block.
+        """
+        self.holds += 1
+        try:
+            yield
+        finally:
+            self.holds -= 1
 
     @property
     def exit_status(self) -> int:

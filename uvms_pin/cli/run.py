@@ -111,14 +111,16 @@ def _run_into(args, spec, built, folder: RunFolder) -> int:
         INTERRUPTS.check()
         bar = bars.get(label)
         if bar is None:
-            folder.start(label)                        # run.json: this one "running"
+            with INTERRUPTS.held():
+                folder.start(label)                    # run.json: this one "running"
             bar = bars[label] = _progress.ProgressBar(label, enabled=None if not quiet else False,
                                                       delay=_progress.PROGRESS_DELAY, label_width=width)
         bar(fraction)
 
     def finish(label, res):
-        results[label] = res
-        folder.save(label, res)
+        with INTERRUPTS.held():                     # a file being saved is never cut by a signal
+            results[label] = res
+            folder.save(label, res)
         bar = bars.pop(label, None)
         if bar is not None:
             bar.clear()
@@ -182,16 +184,13 @@ def _conclude(args, folder: RunFolder, results: dict, interrupted: bool, spec=No
         status, code = "diverged", EXIT_DIVERGED
     else:
         status, code = "complete", EXIT_OK
-    INTERRUPTS.deferring = True
-    try:
+    with INTERRUPTS.held():
         table = folder.finish(results, status=status, exit_status=code)
         if interrupted:
             folder.record(signal=INTERRUPTS.name)
         figures = vehicle_figures(spec, results) if spec is not None else {}     # {} for a fixed base
         if figures:
             _add_vehicle_figures(folder, figures)
-    finally:
-        INTERRUPTS.deferring = False
     late = not interrupted and INTERRUPTS.pending          # a signal came while the files were written
     if figures:
         rows = [f"  {label}: max position deviation {f['max_position_deviation']:.4g} m, max attitude deviation "
