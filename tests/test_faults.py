@@ -149,6 +149,29 @@ def test_sigterm_and_sighup_stop_like_ctrl_c_with_their_own_exit_status():
     assert stops.pending and stops.exit_status == 129
 
 
+def sleeper(ready) -> None:
+    ready.set()
+    time.sleep(120)
+
+
+def test_a_forked_worker_dies_of_sigterm_as_it_would_without_the_handler():
+    import multiprocessing
+
+    previous = signal.signal(signal.SIGTERM, INTERRUPTS.handler)         # as uvms_pin.cli.main installs it
+    INTERRUPTS.reset()
+    try:
+        ctx = multiprocessing.get_context("fork")
+        ready = ctx.Event()
+        worker = ctx.Process(target=sleeper, args=(ready,))
+        worker.start()
+        assert ready.wait(timeout=60)
+        worker.terminate()                                              # SIGTERM
+        worker.join(timeout=60)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert worker.exitcode == -signal.SIGTERM and INTERRUPTS.signum is None     # the parent saw nothing
+
+
 def test_signals_during_a_save_wait_for_it_and_stop_the_run_after(tmp_path, monkeypatch, capsys):
     to_csv = Results.to_csv
 

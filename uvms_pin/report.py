@@ -51,7 +51,8 @@ from .sim import metrics
 from .sim.results import atomic_write
 
 __all__ = ["format_table", "comparison_table", "RunFolder", "FolderLock", "file_stem", "default_run_folder",
-           "write_json", "write_text", "read_json", "replace_folder", "RUN_FORMAT", "provenance", "git_commit",
+           "write_json", "write_text", "read_json", "replace_folder", "RUN_FORMAT", "CONTROLLER_STATUSES", "provenance",
+           "git_commit",
            "disturbance_text", "disturbance_events"]
 
 

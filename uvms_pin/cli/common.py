@@ -131,15 +131,26 @@ class Interrupts:
         self.pending = False
         self.signum = None
         self.holds = 0
+        self.owner = None
 
     def reset(self) -> None:
-        """Forget any signal received (at the start of a command)."""
+        """Forget any signal received (at the start of a command, in the process that owns the handlers)."""
         self.deferring = self.pending = False
         self.signum = None
         self.holds = 0
+        self.owner = os.getpid()
 
     def handler(self, signum, frame):
-        """The handler of SIGINT, SIGTERM and SIGHUP: all stop a run the same way (the first one names it)."""
+        """The handler of SIGINT, SIGTERM and SIGHUP: all stop a run the same way (the first one names it).
+
+        In a process forked from the command's (a campaign's pool worker),
+        SIGTERM and SIGHUP keep their default action: the worker dies, and the
+        campaign sees a lost worker rather than an interrupted campaign.
+        """
+        if signum != signal.SIGINT and self.owner is not None and os.getpid() != self.owner:
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
         if self.signum is None:
             self.signum = signum
         if self.holds or (self.deferring and not self.pending):
