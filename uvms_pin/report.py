@@ -39,14 +39,7 @@ from datetime import datetime
 from pathlib import Path
 
 from .errors import ParameterError, ResultsFileError
-from .folders import (
-    FolderLock,
-    check_folder_path,
-    clean_leftovers,
-    empty_folder,
-    replace_folder,
-    stage_folder,
-)
+from .folders import FolderLock, check_folder_path, clean_leftovers, empty_folder, replace_folder, stage_folder
 from .sim import metrics
 from .sim.results import atomic_write
 

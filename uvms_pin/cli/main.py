@@ -9,17 +9,8 @@ import sys
 import threading
 
 from . import campaign, compare, info, run, view
-from .common import (
-    EXIT_BROKEN_PIPE,
-    EXIT_USAGE,
-    INTERRUPTS,
-    PROG,
-    STOP_SIGNALS,
-    error,
-    is_interrupt,
-    os_error_message,
-    silence_stdout,
-)
+from .common import (EXIT_BROKEN_PIPE, EXIT_USAGE, INTERRUPTS, PROG, STOP_SIGNALS, error, is_interrupt,
+                     os_error_message, silence_stdout)
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 

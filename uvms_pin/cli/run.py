@@ -16,18 +16,8 @@ from ..config.uvms import vehicle_figures
 from ..report import RunFolder, default_run_folder, disturbance_text
 from ..sim.results import check_memory
 from . import progress as _progress
-from .common import (
-    EXIT_DIVERGED,
-    EXIT_OK,
-    INTERRUPTS,
-    PROG,
-    UsageError,
-    add_scenario_args,
-    echo,
-    load_spec,
-    note,
-    say,
-)
+from .common import (EXIT_DIVERGED, EXIT_OK, INTERRUPTS, PROG, UsageError, add_scenario_args, echo, load_spec, note,
+                     say)
 
 __all__ = ["add_parser", "command", "add_run_args", "execute", "CODES"]
 
