@@ -32,7 +32,8 @@ def add_run_args(p) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder, missing or empty (default "
                                                 "runs/<scenario name>-<timestamp>)")
     p.add_argument("--overwrite", action="store_true",
-                   help="replace the contents of an existing --out folder (refused without it)")
+                   help="replace the contents of an existing --out run folder (one holding a run.json); "
+                        "without it a folder that is not empty is refused")
     p.add_argument("--format", dest="formats", nargs="+", default=["png"], metavar="FMT",
                    help="file format(s) of the figures: png (default), svg, pdf, one or several "
                         "(e.g. --format svg pdf; give SCENARIO before it)")
