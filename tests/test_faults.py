@@ -67,6 +67,7 @@ def wait_for(proc: subprocess.Popen, out: Path, ready, timeout: float = 180.0) -
 
 
 def pd_saved_and_nn_running(seen: dict) -> bool:
+    """Polled every few ms, this is seen within ms of NN's start; NN then runs for most of a second."""
     return seen["PD"] == "complete" and seen["NN"] == "running"
 
 
@@ -108,8 +109,8 @@ def test_sigkill_leaves_a_true_run_json_and_the_next_run_cleans_up(tmp_path):
     assert Results.load(out / "pd.npz").status == "complete" and not (out / "nn.npz").exists()
     (out / ".nn.csv.x1y2z3.tmp").write_bytes(b"half a file")            # what a kill during a write leaves
     again = subprocess.run([sys.executable, "-m", "uvms_pin.cli", "run", str(out), "-c", "PD", "--out", str(out),
-                            "--overwrite", "--set", "reference.duration=0.02", "--no-figures"], capture_output=True, text=True, timeout=120, env=ENV,
-                           stdin=subprocess.DEVNULL)
+                            "--overwrite", "--set", "reference.duration=0.02", "--no-figures"],
+                           capture_output=True, text=True, timeout=120, env=ENV, stdin=subprocess.DEVNULL)
     assert again.returncode == 0, again.stderr
     assert f"taking over the lock of {out} left by pid {proc.pid}" in again.stderr
     assert temporaries(out) == [] and statuses(out) == {"PD": "complete"}
