@@ -96,7 +96,9 @@ def test_sigterm_mid_compare_saves_everything_and_exits_143(tmp_path):
 
 
 @pytest.mark.slow
-def test_sigkill_leaves_a_true_run_json_and_the_next_run_cleans_up(tmp_path):
+def test_sigkill_leaves_a_true_run_json_and_the_next_run_cleans_up(tmp_path, capsys):
+    from uvms_pin.cli.view import load_runs
+
     out = tmp_path / "kill"
     proc = start_compare(out)
     wait_for(proc, out, pd_saved_and_nn_running)
@@ -107,6 +109,9 @@ def test_sigkill_leaves_a_true_run_json_and_the_next_run_cleans_up(tmp_path):
     assert run["status"] == "running" and run["pid"] == proc.pid        # honest: it never ended
     assert statuses(out) == {"PD": "complete", "NN": "running", "NN-NFTSM": "pending"}
     assert Results.load(out / "pd.npz").status == "complete" and not (out / "nn.npz").exists()
+    runs, _ = load_runs([out], None)                                    # what view would replay: what was saved
+    assert [r.controller for r in runs] == ["PD"]
+    assert f"never ended (its process {proc.pid} is gone); showing what it saved: PD" in capsys.readouterr().err
     (out / ".nn.csv.x1y2z3.tmp").write_bytes(b"half a file")            # what a kill during a write leaves
     again = subprocess.run([sys.executable, "-m", "uvms_pin.cli", "run", str(out), "-c", "PD", "--out", str(out),
                             "--overwrite", "--set", "reference.duration=0.02", "--no-figures"],
@@ -292,6 +297,13 @@ def test_a_folder_in_an_unwritable_parent_is_locked_from_inside(tmp_path, monkey
         with pytest.raises(OutputFolderError, match="in use by another run"):
             FolderLock(out).acquire()
     assert sorted(p.name for p in out.iterdir()) == ["run.json"]
+
+
+def test_default_run_folders_are_reserved_so_two_runs_never_share_one(tmp_path):
+    from uvms_pin.report import default_run_folder
+
+    first, second = default_run_folder("paper", root=tmp_path), default_run_folder("paper", root=tmp_path)
+    assert first != second and first.is_dir() and second.is_dir() and not any(first.iterdir())
 
 
 def test_replacing_a_folder_swaps_it_whole_or_not_at_all(tmp_path):

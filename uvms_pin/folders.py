@@ -23,7 +23,7 @@ from .errors import OutputFolderError
 from .sim.results import TEMPORARY_GLOB
 
 __all__ = ["FolderLock", "clean_leftovers", "stage_folder", "replace_folder", "replacing", "check_folder_path",
-           "empty_folder"]
+           "empty_folder", "pid_alive", "LOCK_INSIDE"]
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +31,8 @@ log = logging.getLogger(__name__)
 LOCK_INSIDE = ".uvms-pin.lock"
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """True if a process ``pid`` runs on this machine (or cannot be asked about: assumed alive)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -106,7 +107,7 @@ class FolderLock:
                 continue
             f.seek(0)
             old = f.read().strip()
-            if old.isdigit() and int(old) != os.getpid() and not _pid_alive(int(old)):
+            if old.isdigit() and int(old) != os.getpid() and not pid_alive(int(old)):
                 log.warning("taking over the lock of %s left by pid %s, which is no longer running",
                             self.folder, old)
             f.seek(0)

@@ -41,6 +41,17 @@ def _entries(run: dict, path: Path) -> dict:
     return entries
 
 
+def _note_unfinished(run: dict, folder: Path) -> None:
+    """Say so when the run of ``folder`` never ended (its process was killed while ``run.json`` said "running")."""
+    from ..folders import pid_alive
+
+    pid = run.get("pid")
+    if run.get("status") == "running" and isinstance(pid, int) and not pid_alive(pid):
+        saved = [k for k, e in run["controllers"].items() if e.get("status") not in ("pending", "running")]
+        say(f"the run in {str(folder)!r} never ended (its process {pid} is gone); showing what it saved: "
+            f"{', '.join(saved) or 'nothing'}")
+
+
 def load_runs(paths, labels):
     """Results to replay and the scenario they came from (a :class:`~uvms_pin.config.Scenario`, or None)."""
     from ..config import Scenario
@@ -54,7 +65,9 @@ def load_runs(paths, labels):
             files = []
             manifest = p / "run.json"
             if manifest.is_file():
-                entries = _entries(read_json(manifest, "run.json"), manifest)
+                run = read_json(manifest, "run.json")
+                entries = _entries(run, manifest)
+                _note_unfinished(run, p)
                 files = [p / e["npz"] for e in entries.values() if (p / e["npz"]).is_file()]
             if not files:
                 files = sorted(p.glob("*.npz"))
