@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import difflib
-import json
 import time
 from pathlib import Path
 
-from .common import EXIT_OK, UsageError, say
+from .common import EXIT_OK, INTERRUPTS, UsageError, echo, say
 
 __all__ = ["add_parser", "command", "load_runs"]
 
@@ -29,9 +28,34 @@ def add_parser(sub) -> None:
     p.set_defaults(func=command)
 
 
+def _entries(run: dict, path: Path) -> dict:
+    """The ``controllers`` of a run.json, each with its ``npz``; ResultsFileError if it is not one."""
+    from ..errors import ResultsFileError
+
+    entries = run.get("controllers") if isinstance(run, dict) else None
+    if not isinstance(entries, dict) or not all(isinstance(e, dict) and isinstance(e.get("npz"), str)
+                                                for e in entries.values()):
+        raise ResultsFileError(f"{str(path)!r} is not the run.json of a uvms_pin run folder (no controllers with "
+                               "their .npz files); restore it, or remove it to view the folder's *.npz files",
+                               path=path)
+    return entries
+
+
+def _note_unfinished(run: dict, folder: Path) -> None:
+    """Say so when the run of ``folder`` never ended (its process was killed while ``run.json`` said "running")."""
+    from ..folders import pid_alive
+
+    pid = run.get("pid")
+    if run.get("status") == "running" and isinstance(pid, int) and not pid_alive(pid):
+        saved = [k for k, e in run["controllers"].items() if e.get("status") not in ("pending", "running")]
+        say(f"the run in {str(folder)!r} never ended (its process {pid} is gone); showing what it saved: "
+            f"{', '.join(saved) or 'nothing'}")
+
+
 def load_runs(paths, labels):
     """Results to replay and the scenario they came from (a :class:`~uvms_pin.config.Scenario`, or None)."""
     from ..config import Scenario
+    from ..report import read_json
     from ..sim.results import Results
 
     runs, scenario = [], None
@@ -41,8 +65,10 @@ def load_runs(paths, labels):
             files = []
             manifest = p / "run.json"
             if manifest.is_file():
-                entries = json.loads(manifest.read_text()).get("controllers", {})
-                files = [p / e["npz"] for e in entries.values() if (p / e.get("npz", "")).is_file()]
+                run = read_json(manifest, "run.json")
+                entries = _entries(run, manifest)
+                _note_unfinished(run, p)
+                files = [p / e["npz"] for e in entries.values() if (p / e["npz"]).is_file()]
             if not files:
                 files = sorted(p.glob("*.npz"))
             if not files:
@@ -89,7 +115,7 @@ def command(args) -> int:
     if args.html:
         path = viz.export_html(args.html, runs, arm=arm, speed=args.speed, fps=args.fps, events=events,
                                title=title)
-        print(f"HTML animation: {path}")
+        echo(f"HTML animation: {path}\n")
         return EXIT_OK
     viewer = viz.play_comparison(runs, arm=arm, speed=args.speed, fps=args.fps, events=events,
                                  open_browser=False if args.no_browser else None, wait=args.wait)
@@ -97,8 +123,8 @@ def command(args) -> int:
     try:
         while True:
             time.sleep(3600)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:           # Ctrl-C is how the replay ends (0); SIGTERM or SIGHUP stop it (143, 129)
         pass
     finally:
         viewer.close()
-    return EXIT_OK
+    return EXIT_OK if INTERRUPTS.name == "SIGINT" else INTERRUPTS.exit_status
