@@ -7,7 +7,8 @@ medians over interleaved rounds of
 - ``pin.crba + pin.nonLinearEffects`` on the floating model (the Pinocchio floor),
 - ``Plant.derivative()`` (water on the hull and the arm, thrusters, motors),
 - four such derivatives (what one RK4 step needs),
-- one closed-loop RKMK4 step of ``simulate`` with station keeping + NN-NFTSM,
+- one closed-loop RKMK4 step of ``simulate`` with station keeping + NN-NFTSM (a long run's time minus a
+  short one's, per extra step, so that the set-up of a run, printed apart, cancels),
 and the ratios derivative / (crba + nle) (target <= 10) and closed-loop step /
 four derivatives (target <= 1.5).
 """
@@ -38,7 +39,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--repeat", type=int, default=2000)
-    ap.add_argument("--duration", type=float, default=0.5, help="simulated seconds of the closed-loop runs")
+    ap.add_argument("--duration", type=float, default=1.0, help="simulated seconds of the long closed-loop run")
     args = ap.parse_args()
     robot = up.load_uvms(load_vehicle("rexrov"), up.load_arm(), mount_xyz=(1.2, 0.0, -0.7))
     plant = up.Plant(robot)
@@ -52,13 +53,21 @@ def main() -> None:
     helix = up.Helix(center=(2.4, 0.0, -0.1), radius=0.4, omega=1.0, rise_rate=0.04, duration=args.duration)
     ref = UVMSReference.from_world_helix(robot, helix, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     ctrl = UVMSController(vehicle=StationKeeping(), arm=up.NFTSMController())
-    up.simulate(plant, ctrl, ref, duration=0.01)
-    steps = int(round(args.duration / 1e-3))
+    short = 0.05
+    up.simulate(plant, ctrl, ref, duration=short)
+    up.simulate(plant, ctrl, ref)
+    steps = int(round((args.duration - short) / 1e-3))
+    setup = []
 
     def closed_loop():
+        """One step's cost: a long run minus a short one (their common set-up cancels), per extra step."""
         t0 = time.perf_counter()
+        up.simulate(plant, ctrl, ref, duration=short)
+        t1 = time.perf_counter()
         up.simulate(plant, ctrl, ref)
-        return (time.perf_counter() - t0) / steps * 1e6
+        t2 = time.perf_counter()
+        setup.append((t1 - t0) * 1e3 - short / 1e-3 * ((t2 - t1) - (t1 - t0)) / steps * 1e3)
+        return ((t2 - t1) - (t1 - t0)) / steps * 1e6
 
     f = plant.derivative
     rows = {"crba + nle": [], "derivative": [], "4 derivatives": [], "closed-loop step": []}
@@ -76,6 +85,7 @@ def main() -> None:
           f"medians of {args.rounds} interleaved rounds (us)")
     for k, m in med.items():
         print(f"  {k:<18} {m:9.2f}   (min {min(rows[k]):.2f})")
+    print(f"  set-up of a run (binding, nominal models, tables): {statistics.median(setup):.1f} ms")
     print(f"derivative / (crba + nle):        {ratio['derivative']:.2f}  (target <= 10)")
     print(f"closed-loop step / 4 derivatives: {ratio['closed-loop step']:.2f}  (target <= 1.5)")
 

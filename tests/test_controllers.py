@@ -576,3 +576,25 @@ def test_clipped_power_product_resolves_overflow_in_log_space():
     assert clipped_power_product(2.0, 0.0, -0.5, 0.0, 1.0) == 0.0
     assert clipped_power_product(2.0, 0.0, -0.5, -1e-300, 1.0) == -1.0
     assert clipped_power_product(2.0, 1e300, 1.5, 1e300, 1e100) == 1e100  # overflow of |e|^gamma1
+
+
+@pytest.mark.parametrize("make", [PDController, NNController, NFTSMController])
+def test_no_controller_returns_a_non_finite_command_for_a_finite_input(make):
+    """A huge but finite measurement overflows the laws: the public update raises a StateError naming the
+    overflow instead of returning inf or NaN; a moderate one gives a finite command. Negative, NaN and
+    infinite periods are refused the same way by every controller."""
+    from uvms_pin.paper import paper_plant
+    bound = make().bind(paper_plant().layout)
+    state = bound.initial_state()
+    zero = (np.zeros(3), np.zeros(3), np.zeros(3))
+    for size, finite in ((1e300, False), (0.3, True)):
+        big = np.full(3, size)
+        try:
+            u, _ = bound.update(0.0, Measurement(big, big, big), zero, state, 1e-3)
+        except StateError as exc:
+            assert not finite and "overflowed" in str(exc)
+        else:
+            assert np.all(np.isfinite(u)), u
+    for period in (-1e-3, np.nan, np.inf):
+        with pytest.raises(ParameterError, match="period"):
+            bound.update(0.0, Measurement(*zero), zero, state, period)

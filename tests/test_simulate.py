@@ -131,3 +131,47 @@ def test_compiled_stages_equal_the_integrators_bit_for_bit(setup, integrator):
         np.testing.assert_array_equal(u, res.u[k])
         x = step(pulsed, res.t[k], x, u, 1e-3)
         np.testing.assert_array_equal(x, np.concatenate([res.q[k + 1], res.v[k + 1], res.z[k + 1]]))
+
+
+class _FailingAt:
+    """Wraps a controller; from step ``k`` on the state's weights are NaN (an adaptive state gone bad)."""
+
+    def __init__(self, inner, k):
+        self.inner, self.k, self.label = inner, k, "failing"
+
+    def bind(self, layout):
+        bound = self.inner.bind(layout)
+        k, calls = self.k, [0]
+
+        class Bound:
+            def initial_state(self):
+                return bound.initial_state()
+
+            def update_trusted(self, t, meas, ref, state, period):
+                calls[0] += 1
+                if calls[0] > k:
+                    state = type(state)(*(np.full_like(w, np.nan) for w in state))
+                return bound.update_trusted(t, meas, ref, state, period)
+
+            def signals(self, state):
+                return bound.signals(state)
+        return Bound()
+
+
+def test_a_controller_failure_ends_the_run_like_a_divergence(setup):
+    """The NN-NFTSM kernel refuses non-finite weights at the 31st update: the run keeps rows 0..29 (each
+    with the input that was applied), says why, and raises SimulationDiverged when asked to."""
+    plant, ref = setup
+    res = simulate(plant, _FailingAt(NFTSMController(), 30), ref, duration=0.1, on_divergence="return")
+    assert res.status == "diverged" and res.meta["cause"] == "controller" and len(res) == 30
+    assert "the controller failed at t = 0.03 s" in res.message and "non-finite" in res.message
+    assert np.all(np.isfinite(res.u)) and np.all(np.isfinite(res.q))
+    with pytest.raises(up.SimulationDiverged) as info:
+        simulate(plant, _FailingAt(NFTSMController(), 30), ref, duration=0.1)
+    assert len(info.value.results) == 30 and info.value.results.meta["cause"] == "controller"
+
+
+def test_a_run_too_big_for_memory_is_refused_with_the_figure(setup):
+    plant, ref = setup
+    with pytest.raises(up.InsufficientMemoryError, match="GB"):
+        simulate(plant, PDController(), ref, duration=1e6, dt=1e-6)

@@ -25,9 +25,9 @@ from .control import (BoundController, CascadeGains, FullNominal, LinearSurface,
                       RigidNominal, StationGains, StationKeeping, UVMSController)
 from .disturbance import (BandLimitedNoise, HalfSine, Pulse, Sinusoid, Step, Sum, Zero,
                           disturbance_from_dict, paper_disturbance)
-from .errors import (GeometryError, ModelError, ModelFileNotFoundError, OptionalDependencyError,
-                     ParameterError, SimulationDiverged, SimulationInterrupted, StateError,
-                     StepSizeError, UvmsError)
+from .errors import (GeometryError, InsufficientMemoryError, ModelError, ModelFileNotFoundError,
+                     OptionalDependencyError, OutputFolderError, ParameterError, ResultsFileError,
+                     SimulationDiverged, SimulationInterrupted, StateError, StepSizeError, UvmsError)
 from .physics.hydro import (CurrentField, DepthProfileCurrent, FunctionCurrent, HydroCoefficients, HydroModel,
                     HydroParams, HydroTerms, NoCurrent, OscillatingCurrent, UniformCurrent,
                     added_mass_matrix, reference_terms)
@@ -85,6 +85,6 @@ __all__ = [
     # errors
     "UvmsError", "ModelError", "ModelFileNotFoundError", "GeometryError", "ParameterError",
     "StepSizeError", "StateError", "SimulationDiverged", "SimulationInterrupted",
-    "OptionalDependencyError",
+    "OptionalDependencyError", "ResultsFileError", "OutputFolderError", "InsufficientMemoryError",
     "__version__",
 ]

@@ -31,11 +31,12 @@ from dataclasses import dataclass
 from typing import Any, Dict, NamedTuple, Protocol, Tuple, runtime_checkable
 
 import numpy as np
+from numba import njit
 import pinocchio as pin
 
 from ..errors import ParameterError, StateError
 
-__all__ = ["Controller", "BoundController", "ControllerBase", "Measurement", "JointGeometry", "PDState",
+__all__ = ["Controller", "BoundController", "ControllerBase", "Measurement", "all_finite", "JointGeometry", "PDState",
            "NNState", "NO_ERROR", "check_measurement", "check_reference", "check_period", "check_size",
            "declared_size", "gain_vector", "gain_scalar", "listed"]
 
@@ -242,6 +243,21 @@ def check_reference(ref, nq: int, nv: int | None = None):
     return q_d, v_d, a_d
 
 
+@njit(cache=True)
+def _finite_1d(a):
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+def all_finite(u) -> bool:
+    """True if every entry of a command (n,) is finite (one compiled loop for float arrays)."""
+    if type(u) is np.ndarray and u.dtype == np.float64 and u.ndim == 1:
+        return _finite_1d(u)
+    return bool(np.all(np.isfinite(np.asarray(u, dtype=float))))
+
+
 def check_period(period) -> float:
     """The control period (s) as a float >= 0, or :class:`ParameterError`."""
     try:
@@ -434,10 +450,17 @@ class ControllerBase:
     def update(self, t, meas, ref, state, period):
         """One control step with every input checked; see :class:`BoundController`.
 
+        Every controller validates the same way here: the measurement and the reference (shapes,
+        finite), the period (finite, >= 0) and the state's kind. The command it returns is always
+        finite: a law whose output overflows (a finite but huge measurement) raises instead of
+        returning ``inf`` or ``NaN``; :func:`~uvms_pin.sim.simulate.simulate` then ends the run as
+        diverged, keeping what it computed.
+
         Raises
         ------
         StateError
-            Not bound, wrong shapes, non-finite entries, or a state of the wrong kind.
+            Not bound, wrong shapes, non-finite entries, a state of the wrong kind, or an output that
+            is not finite.
         ParameterError
             Negative or non-finite period.
         """
@@ -447,4 +470,8 @@ class ControllerBase:
         ref = check_reference(ref, int(L.nq), int(L.nv))
         T = check_period(period)
         self._check_state(state)
-        return self.update_trusted(t, meas, ref, state, T)
+        u, new_state = self.update_trusted(t, meas, ref, state, T)
+        if not all_finite(u):
+            raise StateError(f"{self.label}: the command overflowed ({np.asarray(u).tolist()}) for a finite input; "
+                             "the measured state is beyond the range of the law")
+        return u, new_state

@@ -45,7 +45,9 @@ _R_E, _L_E, _K_E, _K_ME = 6, 7, 8, 9
 #: Status codes of the kernel (0: ok).
 STATUS_NAMES = {1: "meas (the measured q, v, z)", 2: "ref (q_d, q_dot_d, q_ddot_d)",
                 3: "the nominal model terms (M_hat, C_hat, g_hat)",
-                4: "the controller state (W1_hat, W2_hat)"}
+                4: "the controller state (W1_hat, W2_hat)",
+                5: "its output (the voltage or the new weights overflowed: the measured state is beyond the "
+                   "range of the law)"}
 
 
 def pack_params(n, P, layer1, idx1, layer2, idx2, mode, alpha1, alpha2, k1, k2, freeze=math.inf):
@@ -222,4 +224,6 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
                 W1n[k, i] = decay * W1[k, i] + gain * (h1[k] * s[i])
             for k in range(p2):
                 W2n[k, i] = decay * W2[k, i] + gain * (h2[k] * eta[i])
+    if not (_all_finite(u) and _all_finite(W1n) and _all_finite(W2n)):
+        return 5
     return 0

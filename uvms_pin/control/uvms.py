@@ -187,9 +187,14 @@ class UVMSController:
             ``(arm inputs (n), vehicle outputs (n_t or 6))``, a new array.
         new_state : UVMSState
         """
-        q, v, z = meas
         q_d, v_d, a_d = ref
-        arm_meas = Measurement(q[7:], v[6:], z[:self._nza])
+        cached = self.__dict__.get("_arm_view")
+        if cached is not None and cached[0] is meas:       # simulate passes one Measurement of its state views
+            arm_meas = cached[1]
+        else:
+            q, v, z = meas
+            arm_meas = Measurement(q[7:], v[6:], z[:self._nza])
+            self.__dict__["_arm_view"] = (meas, arm_meas)
         u_arm, s_arm = self.arm.update_trusted(t, arm_meas, (q_d[7:], v_d[6:], a_d[6:]), state.arm, period)
         u_veh, s_veh = self.vehicle.update_trusted(t, meas, ref, state.vehicle, period)
         return np.concatenate([u_arm, u_veh]), UVMSState(s_arm, s_veh)

@@ -69,7 +69,7 @@ STATUS_TEXT = {
 }
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _layout(n, nb):
     o_axis = 4
     o_R0 = o_axis + 3 * n
@@ -112,7 +112,7 @@ def pack_hulls(hulls) -> np.ndarray:
 _IC_HEADER = 8
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ic_offsets(n, nu):
     o_kind = _IC_HEADER
     o_par = o_kind + n
@@ -123,7 +123,7 @@ def _ic_offsets(n, nu):
     return o_kind, o_par, o_iq, o_iv, o_act, o_bj
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _quat_rot(x, y, z, w, R):
     """Rotation matrix of a unit quaternion (x, y, z, w) (Pinocchio's order)."""
     R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
@@ -137,7 +137,7 @@ def _quat_rot(x, y, z, w, R):
     R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rot(a0, a1, a2, c, s, R):
     """Rodrigues: R = rotation about unit axis a by the angle whose cosine and sine are (c, s)."""
     C = 1.0 - c
@@ -152,7 +152,7 @@ def _rot(a0, a1, a2, c, s, R):
     R[2, 2] = c + a2 * a2 * C
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _act_inv(R, p, m, out):
     """Motion ``m = (nu, w)`` of the parent frame seen in the child frame placed at (R, p).
 
@@ -271,7 +271,7 @@ def kinematics(q, v, kind, parent, idx_q, idx_v, axis, R0, p0):
     return oR, op, J, V, Ab
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def unpack_kinematics(F, IC):
     """The joint arrays ``(kind, parent, idx_q, idx_v, axis, R0, p0)`` of the packed constants."""
     n = IC[0]
@@ -289,13 +289,13 @@ def unpack_kinematics(F, IC):
     return kind, parent, idx_q, idx_v, axis, R0, p0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _kin(q, v, F, IC):
     kind, parent, idx_q, idx_v, axis, R0, p0 = unpack_kinematics(F, IC)
     return kinematics(q, v, kind, parent, idx_q, idx_v, axis, R0, p0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _body_joints(IC):
     n, nb, nu = IC[0], IC[1], IC[5]
     o_bj = _ic_offsets(n, nu)[5]
@@ -324,7 +324,7 @@ def strip_points_world(q, F, IC):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_JT_w(J, k, w, out):
     """``out += J[k]^T w``: the generalized force of a wrench w on body k (docs/model.md §2.1)."""
     for r in range(out.shape[0]):
@@ -334,7 +334,7 @@ def _add_JT_w(J, k, w, out):
         out[r] += s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_JT_A_J(J, k, A, AJ, MA):
     """``MA += J[k]^T A J[k]`` (``AJ`` (6, nv) is scratch): a body's added mass in joint space (2.1e)."""
     n = MA.shape[0]
@@ -352,7 +352,7 @@ def _add_JT_A_J(J, k, A, AJ, MA):
             MA[r, c] += s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _added_mass_wrench(A, ab, vr, munk, h, m):
     """``h = A a_r (+ v_r x* (A v_r))``, ``m = A v_r``: a body's added-mass velocity wrench (2.1g)."""
     for i in range(6):
@@ -579,7 +579,7 @@ def _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_h, MA, hA, tD, GB, tFK):
             _add_JT_w(J, k, w, tFK)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cholesky_solve(Mt, rhs, out):
     """Solve ``Mt x = rhs`` in place by Cholesky (Mt symmetric); False if not positive definite."""
     n = rhs.shape[0]

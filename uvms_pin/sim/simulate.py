@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..control.base import Measurement
+from ..control.base import Measurement, all_finite
 from ..errors import (ParameterError, SimulationDiverged, SimulationInterrupted, StateError,
                      caused_by_interrupt)
 from ..disturbance import Sum
@@ -44,7 +44,7 @@ from ..plant.plant import size_disturbance
 from ..plant.stepper import compiled_stepper
 from .drive import Drive
 from .integrators import STEPPERS, TRUSTED_STEPPERS
-from .results import Results
+from .results import Results, check_memory
 
 __all__ = ["DivergenceBounds", "TabulatedDisturbance", "simulate", "compare"]
 
@@ -217,6 +217,8 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     step = TRUSTED_STEPPERS[integrator]       # dt, x0 and every input are checked here, once
     duration = float(reference.duration if duration is None else duration)
     steps, m, T = _grid(duration, dt, control_period)
+    layout = plant.layout
+    check_memory(steps * dt, dt, nq=layout.nq, nv=layout.nv, nz=layout.nz, nu=layout.nu, what="this run")
     plant.check_step(dt)
     layout = plant.layout
     nq, nv, nx, nu = layout.nq, layout.nv, layout.nx, layout.nu
@@ -268,6 +270,7 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     S = np.zeros((steps + 1, len(signal_names)))
     sig_row = np.zeros(len(signal_names))
     status, message, last = "complete", "", steps
+    info_cause = None
     every = max(1, (steps + 1) // 100)
     u = u_cmd = np.zeros(nu)
     t_list = ts.tolist()                     # Python floats: cheaper arithmetic in the hot loop
@@ -288,8 +291,20 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
             if k % m == 0:
                 if fast is None:
                     meas = Measurement(x[:i_v], x[i_v:i_z], x[i_z:])
-                u_cmd, state = update(t, meas, refs[k], state, T)
-                u_cmd = np.ascontiguousarray(u_cmd, dtype=float)
+                try:
+                    u_cmd, state = update(t, meas, refs[k], state, T)
+                    u_cmd = np.ascontiguousarray(u_cmd, dtype=float)
+                    if u_cmd.shape == u_shape and not all_finite(u_cmd):
+                        raise StateError(f"the command is not finite: {u_cmd.tolist()}")
+                except (ParameterError, KeyboardInterrupt):
+                    raise
+                except Exception as exc:          # the controller failed: like a divergence, keep the run so far
+                    if caused_by_interrupt(exc):
+                        raise
+                    status, last = "diverged", k - 1
+                    message = f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}"
+                    info_cause = "controller"
+                    break
                 if u_cmd.shape != u_shape:
                     raise ParameterError(f"the controller returned an input of shape {u_cmd.shape}; the plant "
                                          f"takes {u_shape} ({', '.join(layout.u_names)})")
@@ -344,6 +359,8 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     K = last + 1
     info = {"status": status, "message": message, "dt": dt, "control_period": T, "integrator": integrator,
             "duration": duration, "wall_time": time.perf_counter() - t0, **dict(meta or {})}
+    if info_cause is not None:
+        info["cause"] = info_cause
     D = table.table[0:2 * K - 1:2].copy() if table is not None and K else np.zeros((K, nv))
     if held is not None:
         D = D + held[:K]
