@@ -1,0 +1,272 @@
+"""uvms_pin beside MuJoCo on the same robots: cost per closed-loop step, in one run, interleaved.
+
+    pip install -e ".[bench]"          # mujoco
+    python benchmarks/bench_peers.py [--rounds 20] [--duration 0.5] [--quick] [--no-cold]
+
+Each round runs every contender once over ``--duration`` simulated seconds at the scenario's
+dt (1 ms) and divides its wall time by the number of steps; the table gives the median and the
+minimum over the rounds (us per step).
+
+Fixed arm (the packaged URDF of the paper, MuJoCo's own URDF import):
+- MuJoCo Euler / RK4 (mjINT_RK4) stepped by a Python PD loop (``qfrc_applied`` from a numpy PD law),
+  and ``mujoco.rollout`` (RK4 in C, the forces of the PD loop replayed open loop);
+- uvms_pin's rigid loop: no water, direct torque, PD, RK4 (``simulate``);
+- uvms_pin's full loop per controller: examples/scenarios/paper.toml (water, DC motors, PD / NN / NN-NFTSM);
+- the Pinocchio floor: 4 x (crba + nonLinearEffects) per step, and the plant's own 4 derivatives per step.
+Floating UVMS (examples/scenarios/uvms_rexrov.toml: RexROV-class vehicle + the arm, station keeping +
+NN-NFTSM) beside MuJoCo with a free joint + the arm, written from the same Pinocchio model's inertias,
+stepped by a Python PD loop on all nine coordinates.
+
+MuJoCo has no water and no motors: its loop is the rigid body alone (contacts and limits off).
+Last, the first-run cost: a subprocess importing uvms_pin and running a short paper comparison
+with an empty numba cache (NUMBA_CACHE_DIR in a fresh temporary folder), then again with that cache.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import uvms_pin as up
+from uvms_pin.config import build, load_spec
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _peers_mjcf import arm_from_urdf, check_same_dynamics, floating_model  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "examples" / "scenarios"
+NOTE = "MuJoCo: no water, no motors (the rigid body driven by joint forces); contacts and limits off"
+
+
+def per_step(fn, steps: int) -> float:
+    """Wall time of ``fn()`` per step (us)."""
+    t0 = time.perf_counter()
+    fn()
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
+# ---------------------------------------------------------------------------------------------- MuJoCo
+def mujoco_pd_loop(mj_model, qpos0, targets, gains, bias, steps, record=None):
+    """A Python loop: per step ``qfrc_applied = bias + Kp e + Kd (v_d - v)``, then ``mj_step``.
+
+    ``targets(k, qpos)`` gives ``(e, v_d)`` at step k; ``record`` (steps, nv), if given, keeps the forces.
+    """
+    import mujoco
+
+    data = mujoco.MjData(mj_model)
+    Kp, Kd = gains
+
+    def run():
+        mujoco.mj_resetData(mj_model, data)
+        data.qpos[:] = qpos0
+        qpos, qvel, f = data.qpos, data.qvel, data.qfrc_applied
+        for k in range(steps):
+            e, v_d = targets(k, qpos)
+            f[:] = bias + Kp * e + Kd * (v_d - qvel)
+            if record is not None:
+                record[k] = f
+            mujoco.mj_step(mj_model, data)
+        if not np.all(np.isfinite(qpos)):
+            raise RuntimeError("the MuJoCo PD loop diverged")
+
+    return run
+
+
+def mujoco_rollout(mj_model, qpos0, forces):
+    """``mujoco.rollout`` (in C) of the recorded forces from ``qpos0`` at rest."""
+    import mujoco
+    from mujoco import rollout
+
+    data = mujoco.MjData(mj_model)
+    data.qpos[:] = qpos0
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(mj_model, spec))
+    mujoco.mj_getState(mj_model, data, state0, spec)
+    control = forces[None]
+    out = np.empty((1, len(forces), state0.size))
+    ctrl_spec = int(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
+    return lambda: rollout.rollout(mj_model, data, state0[None], control, control_spec=ctrl_spec, state=out)
+
+
+def mujoco_contenders(make_model, qpos0, targets, gains, bias, steps) -> dict:
+    """Euler and RK4 with the Python PD loop, and the rollout of the RK4 loop's forces."""
+    forces = np.zeros((steps, len(bias)))
+    mujoco_pd_loop(make_model("rk4"), qpos0, targets, gains, bias, steps, record=forces)()
+    return {f"MuJoCo {name} + Python PD": mujoco_pd_loop(make_model(i), qpos0, targets, gains, bias, steps)
+            for i, name in (("euler", "Euler"), ("rk4", "RK4"))} | {
+        "mujoco.rollout RK4 (C)": mujoco_rollout(make_model("rk4"), qpos0, forces)}
+
+
+# --------------------------------------------------------------------------------------------- uvms_pin
+def floor_and_derivatives(plant, res) -> dict:
+    """4 x (crba + nonLinearEffects) and 4 x the loop's derivative per step, on the states of ``res``."""
+    model, data = plant.robot.model, plant.robot.model.createData()
+    Q, V = np.ascontiguousarray(res.q), np.ascontiguousarray(res.v)
+    X = np.ascontiguousarray(np.hstack([res.q, res.v, res.z]))
+    U, T = np.ascontiguousarray(res.u), res.t
+    f = getattr(plant, "derivative_unchecked", plant.derivative)      # what the integrator's stages call
+    n = len(T) - 1
+
+    def floor():
+        for k in range(n):
+            q, v = Q[k], V[k]
+            for _ in range(4):
+                pin.crba(model, data, q)
+                pin.nonLinearEffects(model, data, q, v)
+
+    def four():
+        for k in range(n):
+            x, u, t = X[k], U[k], T[k]
+            f(t, x, u), f(t, x, u), f(t, x, u), f(t, x, u)
+
+    return {"Pinocchio floor 4 x (crba + nle)": floor, "4 plant derivatives": four}
+
+
+def sim_contender(plant, ctrl, ref, kw):
+    return lambda: up.simulate(plant, ctrl, ref, **kw)
+
+
+def arm_contenders(duration: float) -> tuple[dict, dict, int]:
+    spec = load_spec(SCENARIOS / "paper.toml")
+    built = build(spec)
+    kw = {**built.simulate_kwargs, "duration": duration}
+    dt = kw["dt"]
+    steps = int(round(duration / dt))
+    ref = built.reference
+    Qd, Vd, _ = ref.sample_many(np.arange(steps + 1) * dt)
+    arm = up.load_arm()
+    rigid = up.Plant(arm, actuation=up.DirectTorque(), hydro=up.HydroParams.dry())
+    ctrl_rigid = up.PDController(Kp=300.0, Kd=300.0)
+    c = {"uvms_pin rigid: dry, torque, PD": sim_contender(rigid, ctrl_rigid, ref, {"duration": duration, "dt": dt})}
+    for label, ctrl in built.controllers.items():
+        c[f"uvms_pin full loop: {label}"] = sim_contender(built.plant, ctrl, ref, kw)
+    for fn in c.values():
+        fn()                                                    # compile / warm
+    res = up.simulate(built.plant, built.controllers["NN-NFTSM"], ref, **kw)
+    extra = floor_and_derivatives(built.plant, res)
+    gains = (np.full(3, 300.0), np.full(3, 300.0))
+    mj = mujoco_contenders(lambda i: arm_from_urdf(up.default_urdf_path(), dt, i), Qd[0],
+                           lambda k, q: (Qd[k] - q, Vd[k]), gains, np.zeros(3), steps)
+    dM, dB = check_same_dynamics(arm_from_urdf(up.default_urdf_path(), dt), arm.model)
+    info = {"title": f"Fixed 3-link arm (packaged URDF), RK4 unless named, dt = {dt * 1e3:g} ms, {duration:g} s runs",
+            "check": f"MuJoCo's URDF import vs Pinocchio: |dM| <= {dM:.1e}, |d bias| <= {dB:.1e}",
+            "base": "MuJoCo RK4 + Python PD", "loop": "uvms_pin full loop: NN-NFTSM"}
+    return {**mj, **c, **extra}, info, steps
+
+
+def uvms_contenders(duration: float) -> tuple[dict, dict, int]:
+    spec = load_spec(SCENARIOS / "uvms_rexrov.toml")
+    built = build(spec, controllers=["NN-NFTSM"])
+    kw = {**built.simulate_kwargs, "duration": duration}
+    dt = kw["dt"]
+    steps = int(round(duration / dt))
+    plant, ref = built.plant, built.reference
+    c = {"uvms_pin UVMS: station keeping + NN-NFTSM": sim_contender(plant, built.controllers["NN-NFTSM"], ref, kw)}
+    c["uvms_pin UVMS: station keeping + NN-NFTSM"]()
+    res = up.simulate(plant, built.controllers["NN-NFTSM"], ref, **kw)
+    extra = floor_and_derivatives(plant, res)
+    model = plant.robot.model
+    Qd, Vd, _ = ref.sample_many(np.arange(steps + 1) * dt)
+    qpos0 = np.concatenate([Qd[0, :3], [1.0, 0.0, 0.0, 0.0], Qd[0, 7:]])
+    M = pin.crba(model, model.createData(), pin.neutral(model))
+    omega = 0.8                                                 # the station keeping's bandwidth (rad/s)
+    Kp = np.concatenate([np.diag(M)[:6] * omega ** 2, np.full(3, 300.0)])
+    Kd = np.concatenate([np.diag(M)[:6] * 2 * omega, np.full(3, 300.0)])
+    bias = pin.computeGeneralizedGravity(model, model.createData(), pin.neutral(model))   # a constant "buoyancy"
+    p_d, Qa, Va = Qd[0, :3].copy(), Qd[:, 7:], np.hstack([np.zeros((steps + 1, 6)), Vd[:, 6:]])
+    e = np.zeros(9)
+
+    def targets(k, qpos):                                       # set-point pose, then the arm's references
+        e[:3] = p_d - qpos[:3]
+        e[3:6] = -2.0 * np.copysign(1.0, qpos[3]) * qpos[4:7]   # small-angle attitude error, body axes
+        e[6:] = Qa[k] - qpos[7:]
+        return e, Va[k]
+
+    mj = mujoco_contenders(lambda i: floating_model(model, dt, i), qpos0, targets, (Kp, Kd), bias, steps)
+    dM, dB = check_same_dynamics(floating_model(model, dt), model)
+    info = {"title": f"Floating UVMS (RexROV-class vehicle + arm, nv = {model.nv}), RK4/RKMK4, dt = {dt * 1e3:g} ms, "
+                     f"{duration:g} s runs",
+            "check": f"MuJoCo free joint + arm (MJCF from Pinocchio's inertias) vs Pinocchio: |dM| <= {dM:.1e}, "
+                     f"|d gravity| <= {dB:.1e}",
+            "base": "MuJoCo RK4 + Python PD", "loop": "uvms_pin UVMS: station keeping + NN-NFTSM"}
+    return {**mj, **c, **extra}, info, steps
+
+
+# ---------------------------------------------------------------------------------------------- rounds
+def interleaved(contenders: dict, steps: int, rounds: int) -> dict:
+    """``{name: [us per step, one per round]}``; each round runs every contender once, in a rotated order."""
+    times = {name: [] for name in contenders}
+    names = list(contenders)
+    for r in range(rounds):
+        for name in names[r % len(names):] + names[:r % len(names)]:
+            times[name].append(per_step(contenders[name], steps))
+    return times
+
+
+def print_table(times: dict, info: dict, rounds: int) -> dict:
+    med = {k: statistics.median(v) for k, v in times.items()}
+    base = med[info["base"]]
+    print(f"\n{info['title']}; median and minimum of {rounds} interleaved rounds")
+    print(f"  {info['check']}")
+    print(f"  {NOTE}")
+    print(f"  {'':<44} {'median us':>10} {'min us':>8} {'x ' + info['base']:>28}")
+    for k, v in times.items():
+        print(f"  {k:<44} {med[k]:10.2f} {min(v):8.2f} {med[k] / base:28.2f}")
+    four, floor, loop = med["4 plant derivatives"], med["Pinocchio floor 4 x (crba + nle)"], med[info["loop"]]
+    print(f"  {info['loop']}: {loop / base:.2f} x MuJoCo RK4 + Python PD, {loop / floor:.1f} x the Pinocchio floor, "
+          f"{loop / four:.2f} x four derivatives (controller + loop = {(loop - four) / four:.2f} x four derivatives)")
+    return med
+
+
+def cold_start(seconds: float) -> tuple[float, float]:
+    """Wall time of a subprocess running a short paper comparison: empty numba cache, then that cache filled."""
+    code = f"import uvms_pin.paper as p; p.run_paper(duration={seconds!r})"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    out = []
+    with tempfile.TemporaryDirectory() as cache:
+        env["NUMBA_CACHE_DIR"] = cache
+        for _ in range(2):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", code], env=env, check=True)
+            out.append(time.perf_counter() - t0)
+    return out[0], out[1]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=20, help="interleaved rounds (default 20)")
+    ap.add_argument("--duration", type=float, default=0.5, help="simulated seconds per run (default 0.5)")
+    ap.add_argument("--quick", action="store_true", help="3 rounds of 0.1 s runs, no cold start (a smoke test)")
+    ap.add_argument("--no-cold", action="store_true", help="skip the first-run (empty numba cache) measurement")
+    ap.add_argument("--no-uvms", action="store_true", help="skip the floating UVMS")
+    args = ap.parse_args(argv)
+    try:
+        import mujoco
+    except ImportError:
+        print("bench_peers needs MuJoCo: pip install -e '.[bench]'  (or: pip install 'mujoco>=3.1')")
+        return 2
+    if args.quick:
+        args.rounds, args.duration, args.no_cold = 3, 0.1, True
+    print(f"uvms_pin {up.__version__}, pinocchio {pin.__version__}, mujoco {mujoco.__version__}, "
+          f"python {sys.version.split()[0]}, {os.cpu_count()} cpus")
+    for make in (arm_contenders,) + (() if args.no_uvms else (uvms_contenders,)):
+        contenders, info, steps = make(args.duration)
+        print_table(interleaved(contenders, steps, args.rounds), info, args.rounds)
+    if not args.no_cold:
+        cold, warm = cold_start(0.05)
+        print(f"\nFirst run (a subprocess: import uvms_pin, the paper's three controllers over 0.05 s): "
+              f"empty numba cache {cold:.1f} s, filled cache {warm:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
