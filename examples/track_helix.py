@@ -17,6 +17,7 @@ is installed).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -77,6 +78,8 @@ def main(argv=None) -> int:
     ap.add_argument("--format", dest="formats", nargs="+", default=["png"], metavar="FMT",
                     help="figure file format(s): png (default), svg, pdf")
     ap.add_argument("--no-figures", action="store_true", help="skip the figures")
+    ap.add_argument("--jobs", type=int, default=min(4, os.cpu_count() or 1),
+                    help="processes drawing the figures side by side (default: the CPUs, at most 4)")
     ap.add_argument("--meshcat", action="store_true", help="replay the comparison in a Meshcat viewer")
     ap.add_argument("--speed", type=float, default=1.0, help="Meshcat replay speed (1 = real time)")
     ap.add_argument("--update-readme", action="store_true", help=argparse.SUPPRESS)
@@ -124,7 +127,7 @@ def main(argv=None) -> int:
     if not args.no_figures:
         from uvms_pin.plotting import paper_figures
 
-        paths = paper_figures(results, out.path, formats=formats)
+        paths = paper_figures(results, out.path, formats=formats, jobs=args.jobs)
         print(f"\n{len(paths)} figures in {out.path}/")
         if args.update_readme:
             update_readme("table", table, out.path / f"fig5_tracking_error.{formats[0]}")

@@ -20,7 +20,8 @@ from ..errors import ParameterError
 from ..palette import CONTROLLER_COLORS, controller_hex, hex_color
 from ..sim.metrics import configuration_groups, joint_error, quaternion_log_error
 
-__all__ = ["COLORS", "REFERENCE_COLOR", "SHADE_COLOR", "FORMATS", "LEGEND_COLUMNS", "PNG_DPI", "pyplot", "new_figure",
+__all__ = ["COLORS", "REFERENCE_COLOR", "SHADE_COLOR", "FORMATS", "LEGEND_COLUMNS", "PNG_DPI", "PNG_COMPRESS_LEVEL",
+           "pyplot", "new_figure",
            "save_figure", "check_formats", "run_items", "shade_disturbance", "outside_legend", "input_unit", "joint_coordinates",
            "joint_error", "joint_units"]
 
@@ -41,6 +42,10 @@ LEGEND_COLUMNS = 5
 
 #: Resolution of the PNG files (dots per inch).
 PNG_DPI = 110
+
+#: zlib level of the PNG files: 3 writes a figure's pixels about twice as fast as the default 6, for files a few
+#: kilobytes larger; the pixels are the same (PNG is lossless).
+PNG_COMPRESS_LEVEL = 3
 
 
 def pyplot():
@@ -123,7 +128,8 @@ def save_figure(fig, path, *, format: str | None = None) -> Path:
 
     path = Path(path)
     fmt = check_formats(format or path.suffix or "png")[0]
-    out = atomic_write(path, lambda f: fig.savefig(f, dpi=PNG_DPI, format=fmt))
+    png = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
+    out = atomic_write(path, lambda f: fig.savefig(f, dpi=PNG_DPI, format=fmt, **png))
     if "matplotlib.pyplot" in sys.modules:      # a pyplot figure is held by pyplot until closed
         sys.modules["matplotlib.pyplot"].close(fig)
     return out

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import threading
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from .base import check_formats, save_figure
@@ -24,7 +27,7 @@ FIGURE_FILES = {
 }
 
 
-def paper_figures(results, folder, *, prefix: str = "", formats=("png",)) -> list:
+def paper_figures(results, folder, *, prefix: str = "", formats=("png",), jobs: int = 1) -> list:
     """Write the figures of ``{label: Results}`` into ``folder``, one file per figure and format; returns the paths.
 
     The files are ``fig2_path_3d``, ``fig3_joint_angles``, ``fig4_xyz_tracking``,
@@ -45,6 +48,11 @@ def paper_figures(results, folder, *, prefix: str = "", formats=("png",)) -> lis
         Prepended to every file name.
     formats : str or sequence of {"png", "svg", "pdf"}
         File formats; PNG at 110 dpi.
+    jobs : int
+        Processes drawing the figures side by side (1: all in this process). They are forked from
+        this one, so they share ``results`` without copying it; where forking is not available
+        (Windows, macOS's default) or this process runs other threads, the figures are drawn here.
+        The files are the same either way.
 
     Returns
     -------
@@ -59,13 +67,30 @@ def paper_figures(results, folder, *, prefix: str = "", formats=("png",)) -> lis
     formats = check_formats(formats)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    paths = []
     has_motors = any(r.z.shape[1] for r in results.values())
-    for stem, draw in FIGURE_FILES.items():
-        if draw is motor_currents and not has_motors:
-            continue
-        fig = draw(results)
-        for fmt in formats:
-            paths.append(save_figure(fig, folder / f"{prefix}{stem}.{fmt}", format=fmt))
-        del fig
-    return paths
+    stems = [stem for stem, draw in FIGURE_FILES.items() if has_motors or draw is not motor_currents]
+    jobs = min(int(jobs), len(stems))
+    if jobs > 1 and "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        import matplotlib.backends.backend_agg  # noqa: F401  (imported once here, inherited by the workers)
+        import matplotlib.figure  # noqa: F401
+
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_adopt,
+                                 initargs=(results,)) as pool:
+            parts = [pool.submit(_write, None, stem, folder, prefix, formats) for stem in stems]
+            return [p for part in parts for p in part.result()]
+    return [p for stem in stems for p in _write(results, stem, folder, prefix, formats)]
+
+
+#: The comparison a forked worker of :func:`paper_figures` draws (inherited at the fork, never pickled).
+_RUNS = None
+
+
+def _adopt(results) -> None:
+    global _RUNS
+    _RUNS = results
+
+
+def _write(results, stem: str, folder: Path, prefix: str, formats) -> list:
+    """Draw one figure of ``results`` (default the worker's :data:`_RUNS`) and write it in each format."""
+    fig = FIGURE_FILES[stem](_RUNS if results is None else results)
+    return [save_figure(fig, folder / f"{prefix}{stem}.{fmt}", format=fmt) for fmt in formats]
