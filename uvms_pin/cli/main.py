@@ -8,17 +8,17 @@ import signal
 import sys
 import threading
 
-from . import campaign, compare, info, run, view
+from . import campaign, compare, info, run, view, warmup
 from .common import EXIT_INTERRUPTED, EXIT_USAGE, INTERRUPTS, PROG, error, is_interrupt
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 #: The command modules, in the order of ``uvms-pin --help``; each has ``add_parser(sub)`` and ``command(args)``.
-COMMANDS = (run, compare, view, info, campaign)
+COMMANDS = (run, compare, view, info, campaign, warmup)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``uvms-pin`` (subcommands run, compare, view, info, campaign)."""
+    """The argument parser of ``uvms-pin`` (subcommands run, compare, view, info, campaign, warmup)."""
     from .. import __version__
 
     ap = argparse.ArgumentParser(

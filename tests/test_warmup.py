@@ -1,0 +1,39 @@
+"""``uvms-pin warmup``: every kernel a run uses is compiled (or loaded from numba's cache) and listed."""
+
+from __future__ import annotations
+
+import pytest
+
+from uvms_pin import cli
+from uvms_pin.cli.warmup import compiled_kernels, warm_up
+from uvms_pin.config import paper_spec
+from uvms_pin.errors import ParameterError
+
+#: Kernels every paper run and every UVMS run call (plant, hydrodynamics, controllers, thrusters).
+EXPECTED = ("uvms_pin.plant.kernels.xdot", "uvms_pin.plant.kernels.hydro_terms", "uvms_pin.control.pd.pd_law",
+            "uvms_pin.control.kernels.cascade_law", "uvms_pin.physics.vehicle_actuation.thrust_lag_rate")
+
+
+def test_warmup_runs_both_scenarios_and_names_the_kernels(capsys):
+    code = cli.main(["warmup", "--steps", "3"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "paper: PD, NN, NN-NFTSM (3 steps each)" in out and "uvms_rexrov: PD, NN, NN-NFTSM" in out
+    listed = [line.split()[0] for line in out.splitlines() if line.startswith("  uvms_pin.")]
+    assert set(EXPECTED) <= set(listed), out
+    assert f"{len(listed)} kernels (" in out
+
+
+def test_compiled_kernels_count_each_signature_once():
+    kernels = warm_up([paper_spec().select(["PD"])], steps=2, say=lambda s: None)
+    assert "uvms_pin.plant.kernels.xdot" in kernels and "uvms_pin.control.pd.pd_law" in kernels
+    assert kernels == compiled_kernels()
+    for name, (new, cached) in kernels.items():
+        assert new >= 0 and cached >= 0 and new + cached >= 1, name
+
+
+def test_warmup_rejects_a_step_count_below_one(capsys):
+    with pytest.raises(ParameterError, match="steps >= 1"):
+        warm_up([paper_spec()], steps=0)
+    assert cli.main(["warmup", "--steps", "0"]) == 2
+    assert "--steps 10" in capsys.readouterr().err
