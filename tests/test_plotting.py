@@ -309,3 +309,23 @@ def test_joint_units_of_floating_and_planar_joints():
     model.addJoint(j, pin.JointModelPrismaticUnaligned(np.array([0.0, 0.0, 1.0])), pin.SE3.Identity(), "slide")
     assert plotting.joint_units(model) == ("m",) * 3 + ("rad",) * 3 + ("rad", "m")
     assert plotting.joint_units(n=2) == ("rad", "rad")
+
+
+@pytest.mark.slow
+def test_figures_drawn_in_forked_workers_are_the_same_files(comparison, tmp_path, monkeypatch):
+    from uvms_pin.plotting import files
+
+    _, results = comparison
+    pools = []
+
+    class Recorded(files.ProcessPoolExecutor):
+        def __init__(self, *args, **kwargs):
+            pools.append(args[0])
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(files, "ProcessPoolExecutor", Recorded)
+    one = plotting.paper_figures(results, tmp_path / "one")
+    two = plotting.paper_figures(results, tmp_path / "two", jobs=3)
+    assert pools == ([3] if "fork" in files.multiprocessing.get_all_start_methods() else [])
+    assert [p.name for p in two] == [p.name for p in one] and len(one) == len(plotting.FIGURE_FILES)
+    assert [p.read_bytes() for p in two] == [p.read_bytes() for p in one]     # PNG: the same pixels and bytes
