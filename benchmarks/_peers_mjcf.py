@@ -61,8 +61,8 @@ def mjcf_from_pinocchio(model: pin.Model, dt: float, integrator: str = "rk4") ->
         quat = pin.Quaternion(M.rotation)                       # MJCF: w x y z
         c = I.inertia                                           # at the centre of mass, body axes
         full = (c[0, 0], c[1, 1], c[2, 2], c[0, 1], c[0, 2], c[1, 2])
-        lines = [f'{indent}<body name="{model.names[i]}" pos="{_vec(M.translation)}" '
-                 f'quat="{_vec([quat.w, quat.x, quat.y, quat.z])}">',
+        lines = [(f'{indent}<body name="{model.names[i]}" pos="{_vec(M.translation)}" '
+                  f'quat="{_vec([quat.w, quat.x, quat.y, quat.z])}">'),
                  f'{indent}  <inertial pos="{_vec(I.lever)}" mass="{I.mass:.17g}" fullinertia="{_vec(full)}"/>',
                  f"{indent}  {_joint_xml(model.joints[i])}"]
         lines += [body(j, indent + "  ") for j in children[i]]

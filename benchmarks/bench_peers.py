@@ -40,7 +40,7 @@ import uvms_pin as up
 from uvms_pin.config import build, load_spec
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _peers_mjcf import arm_from_urdf, check_same_dynamics, floating_model  # noqa: E402
+from _peers_mjcf import arm_from_urdf, check_same_dynamics, floating_model
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "examples" / "scenarios"
