@@ -228,6 +228,9 @@ def test_paper_figures_write_each_format_and_reject_others(comparison, tmp_path,
     with pytest.raises(ParameterError, match=r"'jpg'.*\{'png', 'svg', 'pdf'\}.*formats="):
         plotting.paper_figures(two, tmp_path / "jpg", formats=("png", "jpg"))
     assert not (tmp_path / "jpg").exists()             # rejected before anything is written
+    with pytest.raises(ParameterError, match="jobs = 0"):
+        plotting.paper_figures(two, tmp_path / "jobs", jobs=0)
+    assert not (tmp_path / "jobs").exists()
     with pytest.raises(ParameterError, match="no figure format"):
         plotting.paper_figures(two, tmp_path / "none", formats=())
 

@@ -7,6 +7,7 @@ import threading
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from ..errors import ParameterError
 from .base import check_formats, save_figure
 from .figures import (AXES, axis_errors, joint_angles, joint_errors, motor_currents, path_3d, tracking_error,
                       voltages, weights, xyz_tracking)
@@ -62,14 +63,16 @@ def paper_figures(results, folder, *, prefix: str = "", formats=("png",), jobs: 
     Raises
     ------
     ParameterError
-        A format outside {"png", "svg", "pdf"} (before anything is drawn).
+        A format outside {"png", "svg", "pdf"}, or ``jobs`` below 1 (before anything is drawn).
     """
     formats = check_formats(formats)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ParameterError(f"jobs = {jobs!r}: give a whole number of processes >= 1 (1: draw here)")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     has_motors = any(r.z.shape[1] for r in results.values())
     stems = [stem for stem, draw in FIGURE_FILES.items() if has_motors or draw is not motor_currents]
-    jobs = min(int(jobs), len(stems))
+    jobs = min(jobs, len(stems))
     if jobs > 1 and "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
         import matplotlib.backends.backend_agg          # imported once here, inherited by the workers
         import matplotlib.figure
