@@ -151,6 +151,8 @@ def arm_contenders(duration: float) -> tuple[dict, dict, int]:
         c[f"uvms_pin full loop: {label}"] = sim_contender(built.plant, ctrl, ref, kw)
     for fn in c.values():
         fn()                                                    # compile / warm
+    one = sim_contender(built.plant, built.controllers["NN-NFTSM"], ref, {**kw, "duration": dt})
+    setup = statistics.median(per_step(one, 1) for _ in range(5)) / 1e3
     res = up.simulate(built.plant, built.controllers["NN-NFTSM"], ref, **kw)
     extra = floor_and_derivatives(built.plant, res)
     gains = (np.full(3, 300.0), np.full(3, 300.0))
@@ -158,7 +160,8 @@ def arm_contenders(duration: float) -> tuple[dict, dict, int]:
                            lambda k, q: (Qd[k] - q, Vd[k]), gains, np.zeros(3), steps)
     dM, dB = check_same_dynamics(arm_from_urdf(up.default_urdf_path(), dt), arm.model)
     info = {"title": f"Fixed 3-link arm (packaged URDF), RK4 unless named, dt = {dt * 1e3:g} ms, {duration:g} s runs",
-            "check": f"MuJoCo's URDF import vs Pinocchio: |dM| <= {dM:.1e}, |d bias| <= {dB:.1e}",
+            "check": f"MuJoCo's URDF import vs Pinocchio: |dM| <= {dM:.1e}, |d bias| <= {dB:.1e}; a uvms_pin "
+                     f"simulate() call's set-up ({setup:.1f} ms, one-step run) is in its per-step figures",
             "base": "MuJoCo RK4 + Python PD", "loop": "uvms_pin full loop: NN-NFTSM"}
     return {**mj, **c, **extra}, info, steps
 
@@ -212,19 +215,24 @@ def interleaved(contenders: dict, steps: int, rounds: int) -> dict:
     return times
 
 
-def print_table(times: dict, info: dict, rounds: int) -> dict:
-    med = {k: statistics.median(v) for k, v in times.items()}
-    base = med[info["base"]]
+def paired(times: dict, name: str, base: str) -> float:
+    """Median over the rounds of ``name / base`` measured in the same round (steadier than a ratio of medians)."""
+    return statistics.median(a / b for a, b in zip(times[name], times[base]))
+
+
+def print_table(times: dict, info: dict, rounds: int) -> None:
+    base = info["base"]
     print(f"\n{info['title']}; median and minimum of {rounds} interleaved rounds")
     print(f"  {info['check']}")
     print(f"  {NOTE}")
-    print(f"  {'':<44} {'median us':>10} {'min us':>8} {'x ' + info['base']:>28}")
+    print(f"  {'':<44} {'median us':>10} {'min us':>8}   x {base} (median of the rounds' ratios; min / min)")
     for k, v in times.items():
-        print(f"  {k:<44} {med[k]:10.2f} {min(v):8.2f} {med[k] / base:28.2f}")
-    four, floor, loop = med["4 plant derivatives"], med["Pinocchio floor 4 x (crba + nle)"], med[info["loop"]]
-    print(f"  {info['loop']}: {loop / base:.2f} x MuJoCo RK4 + Python PD, {loop / floor:.1f} x the Pinocchio floor, "
-          f"{loop / four:.2f} x four derivatives (controller + loop = {(loop - four) / four:.2f} x four derivatives)")
-    return med
+        print(f"  {k:<44} {statistics.median(v):10.2f} {min(v):8.2f}   {paired(times, k, base):6.2f}; "
+              f"{min(v) / min(times[base]):6.2f}")
+    loop, four, floor = info["loop"], "4 plant derivatives", "Pinocchio floor 4 x (crba + nle)"
+    r4 = paired(times, loop, four)
+    print(f"  {loop}: {paired(times, loop, base):.2f} x {base}, {paired(times, loop, floor):.1f} x the Pinocchio "
+          f"floor, {r4:.2f} x four derivatives (controller + loop = {r4 - 1:.2f} x four derivatives)")
 
 
 def cold_start(seconds: float) -> tuple[float, float]:
