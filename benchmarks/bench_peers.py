@@ -108,12 +108,17 @@ def mujoco_contenders(make_model, qpos0, targets, gains, bias, steps) -> dict:
 
 # --------------------------------------------------------------------------------------------- uvms_pin
 def floor_and_derivatives(plant, res) -> dict:
-    """4 x (crba + nonLinearEffects) and 4 x the loop's derivative per step, on the states of ``res``."""
+    """4 x (crba + nonLinearEffects) and 4 x the loop's derivative per step, on the states of ``res``.
+
+    The derivative gets the recorded disturbance ``res.delta`` as its extra input (the plant's own profile
+    removed), as ``simulate`` gives it a precomputed table.
+    """
     model, data = plant.robot.model, plant.robot.model.createData()
     Q, V = np.ascontiguousarray(res.q), np.ascontiguousarray(res.v)
     X = np.ascontiguousarray(np.hstack([res.q, res.v, res.z]))
-    U, T = np.ascontiguousarray(res.u), res.t
-    f = getattr(plant, "derivative_unchecked", plant.derivative)      # what the integrator's stages call
+    U, T, D = np.ascontiguousarray(res.u), res.t, np.ascontiguousarray(res.delta)
+    bare = plant.replace(disturbance=None)                  # the disturbance as the loop has it: a table
+    f = getattr(bare, "derivative_unchecked", bare.derivative)        # what the integrator's stages call
     n = len(T) - 1
 
     def floor():
@@ -125,8 +130,8 @@ def floor_and_derivatives(plant, res) -> dict:
 
     def four():
         for k in range(n):
-            x, u, t = X[k], U[k], T[k]
-            f(t, x, u), f(t, x, u), f(t, x, u), f(t, x, u)
+            x, u, t, d = X[k], U[k], T[k], D[k]
+            f(t, x, u, d), f(t, x, u, d), f(t, x, u, d), f(t, x, u, d)
 
     return {"Pinocchio floor 4 x (crba + nle)": floor, "4 plant derivatives": four}
 
