@@ -330,6 +330,6 @@ def test_figures_drawn_in_forked_workers_are_the_same_files(comparison, tmp_path
     one = plotting.paper_figures(results, tmp_path / "one")
     forks = "fork" in files.multiprocessing.get_all_start_methods() and files.threading.active_count() == 1
     two = plotting.paper_figures(results, tmp_path / "two", jobs=3)
-    assert pools == ([3] if forks else [])          # in-process when forking is unsafe (other threads) or absent
+    assert pools == ([2] if forks else [])          # in-process when forking is unsafe (other threads) or absent
     assert [p.name for p in two] == [p.name for p in one] and len(one) == len(plotting.FIGURE_FILES)
     assert [p.read_bytes() for p in two] == [p.read_bytes() for p in one]     # PNG: the same pixels and bytes

@@ -21,9 +21,8 @@ from ..palette import CONTROLLER_COLORS, controller_hex, hex_color
 from ..sim.metrics import configuration_groups, joint_error, quaternion_log_error
 
 __all__ = ["COLORS", "REFERENCE_COLOR", "SHADE_COLOR", "FORMATS", "LEGEND_COLUMNS", "PNG_DPI", "PNG_COMPRESS_LEVEL",
-           "pyplot", "new_figure",
-           "save_figure", "check_formats", "run_items", "shade_disturbance", "outside_legend", "input_unit", "joint_coordinates",
-           "joint_error", "joint_units"]
+           "pyplot", "new_figure", "save_figure", "check_formats", "run_items", "shade_disturbance", "outside_legend",
+           "input_unit", "joint_coordinates", "joint_error", "joint_units"]
 
 #: Colour ("#rrggbb") of each controller: :data:`uvms_pin.palette.CONTROLLER_COLORS`, shared with the viewer.
 COLORS = {label: hex_color(c) for label, c in CONTROLLER_COLORS.items()}

@@ -50,10 +50,10 @@ def paper_figures(results, folder, *, prefix: str = "", formats=("png",), jobs: 
     formats : str or sequence of {"png", "svg", "pdf"}
         File formats; PNG at 110 dpi.
     jobs : int
-        Processes drawing the figures side by side (1: all in this process). They are forked from
-        this one, so they share ``results`` without copying it; where forking is not available
-        (Windows, macOS's default) or this process runs other threads, the figures are drawn here.
-        The files are the same either way.
+        Processes drawing the figures side by side: this one and ``jobs - 1`` workers (1: all here).
+        The workers are forked from this process, so they share ``results`` without copying it;
+        where forking is not available (Windows, macOS's default) or this process runs other
+        threads, all figures are drawn here. The files are the same either way.
 
     Returns
     -------
@@ -77,10 +77,14 @@ def paper_figures(results, folder, *, prefix: str = "", formats=("png",), jobs: 
         import matplotlib.backends.backend_agg          # imported once here, inherited by the workers
         import matplotlib.figure
 
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_adopt,
+        mine = set(stems[::jobs])                       # every jobs-th figure here, the rest in the workers
+        with ProcessPoolExecutor(jobs - 1, mp_context=multiprocessing.get_context("fork"), initializer=_adopt,
                                  initargs=(results,)) as pool:
-            parts = [pool.submit(_write, None, stem, folder, prefix, formats) for stem in stems]
-            return [p for part in parts for p in part.result()]
+            theirs = {stem: pool.submit(_write, None, stem, folder, prefix, formats)
+                      for stem in stems if stem not in mine}
+            drawn = {stem: _write(results, stem, folder, prefix, formats) for stem in stems if stem in mine}
+            drawn.update({stem: part.result() for stem, part in theirs.items()})
+        return [p for stem in stems for p in drawn[stem]]
     return [p for stem in stems for p in _write(results, stem, folder, prefix, formats)]
 
 
