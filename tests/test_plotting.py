@@ -228,6 +228,9 @@ def test_paper_figures_write_each_format_and_reject_others(comparison, tmp_path,
     with pytest.raises(ParameterError, match=r"'jpg'.*\{'png', 'svg', 'pdf'\}.*formats="):
         plotting.paper_figures(two, tmp_path / "jpg", formats=("png", "jpg"))
     assert not (tmp_path / "jpg").exists()             # rejected before anything is written
+    with pytest.raises(ParameterError, match="jobs = 0"):
+        plotting.paper_figures(two, tmp_path / "jobs", jobs=0)
+    assert not (tmp_path / "jobs").exists()
     with pytest.raises(ParameterError, match="no figure format"):
         plotting.paper_figures(two, tmp_path / "none", formats=())
 
@@ -309,3 +312,24 @@ def test_joint_units_of_floating_and_planar_joints():
     model.addJoint(j, pin.JointModelPrismaticUnaligned(np.array([0.0, 0.0, 1.0])), pin.SE3.Identity(), "slide")
     assert plotting.joint_units(model) == ("m",) * 3 + ("rad",) * 3 + ("rad", "m")
     assert plotting.joint_units(n=2) == ("rad", "rad")
+
+
+@pytest.mark.slow
+def test_figures_drawn_in_forked_workers_are_the_same_files(comparison, tmp_path, monkeypatch):
+    from uvms_pin.plotting import files
+
+    _, results = comparison
+    pools = []
+
+    class Recorded(files.ProcessPoolExecutor):
+        def __init__(self, *args, **kwargs):
+            pools.append(args[0])
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(files, "ProcessPoolExecutor", Recorded)
+    one = plotting.paper_figures(results, tmp_path / "one")
+    forks = "fork" in files.multiprocessing.get_all_start_methods() and files.threading.active_count() == 1
+    two = plotting.paper_figures(results, tmp_path / "two", jobs=3)
+    assert pools == ([2] if forks else [])          # in-process when forking is unsafe (other threads) or absent
+    assert [p.name for p in two] == [p.name for p in one] and len(one) == len(plotting.FIGURE_FILES)
+    assert [p.read_bytes() for p in two] == [p.read_bytes() for p in one]     # PNG: the same pixels and bytes
