@@ -90,3 +90,20 @@ def test_manifold_steps_on_continuous_joints_equal_rk4_step():
         x = rk4_step(plant, k * 1e-3, x, u, 1e-3)
         np.testing.assert_allclose(X[k + 1], x, rtol=1e-12, atol=1e-12)
     assert not np.allclose(X[5], X[0], atol=1e-6)
+
+
+def test_buoyancy_forces_are_the_gravity_of_the_displaced_water(rexrov):
+    """``Plant.buoyancy_forces`` (Pinocchio's generalized gravity of a tree whose inertias are the displaced
+    water) equals the kernel's ``G_B`` on the UVMS and on the paper arm, to 1e-12; zero when dry."""
+    from uvms_pin.paper import paper_plant
+    from uvms_pin.physics.hydro import HydroParams
+    rng = np.random.default_rng(9)
+    for plant in (rexrov[1], paper_plant()):
+        model = plant.model
+        for _ in range(20):
+            q = pin.integrate(model, pin.neutral(model), rng.uniform(-2.0, 2.0, model.nv))
+            want = plant.hydro_terms(q, np.zeros(model.nv)).G_B
+            assert np.max(np.abs(want)) > 1.0
+            np.testing.assert_allclose(plant.buoyancy_forces(q), want, rtol=0, atol=1e-12 * np.max(np.abs(want)))
+    dry = rexrov[1].replace(hydro=HydroParams.dry())
+    assert np.all(dry.buoyancy_forces(pin.neutral(rexrov[0].model)) == 0.0)

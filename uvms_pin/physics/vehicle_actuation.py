@@ -211,7 +211,15 @@ class Thrusters(_VehicleActuation):
         return np.ascontiguousarray(self.B), np.ascontiguousarray(self.time_constants[:self.nz])
 
     def kernel_input(self, u) -> np.ndarray:
-        """What the kernel needs of the held commands ``u`` (n_t,): the steady thrusts ``F_k(c_k)`` (N)."""
+        """What the kernel needs of the held commands ``u`` (n_t,) (a float array, as the integrators give
+        it): the steady thrusts ``F_k(c_k)`` (N) of the commands clipped to [-1, 1] (a new array)."""
+        table = self.__dict__.get("_poly_table")
+        if table is None:
+            table = self.__dict__["_poly_table"] = poly_table(self.curves)
+        if table.shape[0] and u.shape == (self.n_t,):
+            f = np.empty(self.n_t)
+            poly_thrusts(table, u, f)          # clips each command to [-1, 1] itself
+            return f
         return self.steady_thrust(u)
 
     @cached_property

@@ -500,9 +500,9 @@ def hydro_terms(q, v, F, IC, uc):
         _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_mot + 6 * nu, MA, hA, tD, GB, tFK)
     for r in range(n):
         for c in range(r):
-            m = 0.5 * (MA[r, c] + MA[c, r])
-            MA[r, c] = m
-            MA[c, r] = m
+            mm = 0.5 * (MA[r, c] + MA[c, r])
+            MA[r, c] = mm
+            MA[c, r] = mm
     return MA, hA, tD, GB, wD, tFK
 
 
@@ -708,12 +708,6 @@ def xdot_vehicle(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z):
         if not math.isfinite(out[na + c]) and status == STATUS_OK:
             status = STATUS_BAD_STATE if not math.isfinite(x[i_z + c]) else STATUS_BAD_RESULT
     return out, status
-
-
-@njit(cache=True)
-def buoyancy_terms(q, zero_v, F, IC, uc):
-    """``G_B`` (nv,) alone: :func:`hydro_terms` at ``v = zero_v`` for constants whose flags keep only buoyancy."""
-    return hydro_terms(q, zero_v, F, IC, uc)[3]
 
 
 @njit(cache=True)

@@ -285,17 +285,42 @@ class Plant:
         return self._model
 
     def buoyancy_forces(self, q) -> np.ndarray:
-        """``G_B(q)`` (nv,): the generalized forces of buoyancy alone (hull and links; N, N m), as
-        ``hydro_terms(q, 0).G_B`` without the other terms' work. No checks on ``q`` (nq,) (a float array)."""
-        ic = self.__dict__.get("_IC_buoyancy")
-        if ic is None:
-            ic = self._IC.copy()
-            ic[3] &= K.FLAG_BUOYANCY
-            object.__setattr__(self, "_IC_buoyancy", ic)
-            object.__setattr__(self, "_zero_nv", np.zeros(self.n))
-        if not ic[3] & K.FLAG_BUOYANCY:
-            return self._zero_nv
-        return K.buoyancy_terms(q, self._zero_nv, self._F, ic, self._uc)
+        """``G_B(q)`` (nv,): the generalized forces of buoyancy alone (hull and links; N, N m), equal to
+        ``hydro_terms(q, 0).G_B``. Computed as Pinocchio's generalized gravity of the robot's tree with
+        each body's inertia replaced by its displaced water (``rho V`` at each cylinder centre, ``B / g``
+        at each hull's centre of buoyancy): a buoyancy force is the weight of that water, reversed, and
+        ``computeGeneralizedGravity`` gives ``-J^T m g`` (docs/model.md §2.1 (buoyancy), §8).
+        No checks on ``q`` (nq,) (a float array)."""
+        model = self.__dict__.get("_buoyancy_model")
+        if model is None:
+            model = self._build_buoyancy_model()
+        if model is False:
+            return np.zeros(self.n)
+        tls = self._tls
+        d = getattr(tls, "buoyancy_data", None)
+        if d is None:
+            d = tls.buoyancy_data = model.createData()
+        return pin.computeGeneralizedGravity(model, d, q)
+
+    def _build_buoyancy_model(self):
+        if not (self._IC[3] & K.FLAG_BUOYANCY):
+            model = False
+        else:
+            model = pin.Model(self._model)
+            for j in range(model.njoints):
+                model.inertias[j] = pin.Inertia.Zero()
+            hm, rho = self.hydro, self.hydro_params.rho
+            for b in range(hm.nb):
+                j = int(hm.joint[b]) + 1
+                model.inertias[j] = model.inertias[j] + pin.Inertia(rho * float(hm.volume[b]), hm.center[b],
+                                                                    np.zeros((3, 3)))
+            g = float(np.linalg.norm(self.robot.gravity_vector))
+            for h, B in zip(self.robot.hulls, self.hull_buoyancy):
+                j = int(h.joint) + 1
+                model.inertias[j] = model.inertias[j] + pin.Inertia(B / g, np.asarray(h.r_B, float),
+                                                                    np.zeros((3, 3)))
+        object.__setattr__(self, "_buoyancy_model", model)
+        return model
 
     def kernel_constants(self):
         """``(F, IC, uc)``: the packed float and integer constants and the (steady) current buffer the
