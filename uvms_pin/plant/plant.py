@@ -162,6 +162,14 @@ class Plant:
             if "actuation" in changes:
                 raise ParameterError("give the actuation once: actuation=... (motors= is its former name)")
             changes["actuation"] = changes.pop("motors")
+        if set(changes) == {"disturbance"}:      # the same model: share its packed constants, new scratch
+            dist = changes["disturbance"]
+            if dist is not None:
+                dist = size_disturbance(dist, self.n, self.robot.v_names)
+            new = object.__new__(Plant)
+            new.__dict__.update(self.__dict__, disturbance=dist, _tls=threading.local(),
+                                _dist_at=None if dist is None else getattr(dist, "value_at", dist))
+            return new
         kw = {"robot": self.robot, "actuation": self.actuation, "hydro": self.hydro_params,
               "disturbance": self.disturbance}
         kw.update(changes)
