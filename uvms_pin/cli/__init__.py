@@ -1,4 +1,4 @@
-"""The ``uvms-pin`` command line: run, compare, view, info and campaign, on scenario files.
+"""The ``uvms-pin`` command line: run, compare, view, info, campaign and warmup, on scenario files.
 
 ::
 
@@ -10,6 +10,7 @@
     uvms-pin view runs/try1                            # Meshcat replay (pip install 'uvms-pin[viz]')
     uvms-pin info --json                               # masses, buoyancy, added mass, cylinders, motors, water
     uvms-pin campaign examples/campaigns/paper_robustness.toml --workers 4
+    uvms-pin warmup                                    # compile the kernels once, after installing
 
 A SCENARIO is a TOML file (see :mod:`uvms_pin.config`), a run folder (its
 ``scenario.toml``) or the word ``paper`` (the default: the paper's scenario). ``--set KEY=VALUE`` changes one
@@ -53,8 +54,8 @@ Exit status:
      below a file; a full disk; a corrupt or truncated result file or ``run.json``;
      a run too large for the memory available (the message names the file or the
      figure, and the fix)
-3    a run diverged (non-finite state, or beyond ``simulation.bounds``): everything
-     up to the last valid sample is saved, with status "diverged"
+3    a run diverged (non-finite state, or beyond ``simulation.bounds``) or its controller
+     failed: everything up to the last valid sample is saved, with status "diverged"
 130  interrupted (Ctrl-C): everything up to then is saved, with status "interrupted"
 143  the same, stopped by SIGTERM (129: by SIGHUP); ``run.json`` records the signal
 ===  ===============================================================================
@@ -64,8 +65,13 @@ terminal, only for runs longer than a second, and never with ``--quiet``. The
 library's log warnings (``uvms_pin.*`` loggers) are shown on stderr as
 ``uvms-pin: WARNING: ...``; with ``--quiet`` only errors.
 
+``warmup`` runs a few steps of every controller of the paper's and the RexROV
+scenarios (or of a given scenario), so that numba compiles and caches every
+kernel a run uses; it prints each kernel's compile time. The first run after
+installing otherwise pays that compilation (about 20 s on two cores).
+
 One module per command (:mod:`~.run`, :mod:`~.compare`, :mod:`~.view`,
-:mod:`~.info`, :mod:`~.campaign`), each with ``add_parser(sub)`` and
+:mod:`~.info`, :mod:`~.campaign`, :mod:`~.warmup`), each with ``add_parser(sub)`` and
 ``command(args)``; :mod:`~.main` builds the parser. Nothing in the library
 imports this package.
 """
