@@ -324,20 +324,33 @@ def strip_points_world(q, F, IC):
     return out
 
 
-@njit(cache=True)
-def _add_JT_w(J, k, w, out):
-    """``out += J[k]^T w``: the generalized force of a wrench w on body k (docs/model.md §2.1)."""
-    for r in range(out.shape[0]):
+@njit(cache=True, inline="always")
+def _support(IC, k):
+    """How many leading columns of joint ``k``'s Jacobian can be non-zero: its own velocity indices end
+    there, and a joint's ancestors all have smaller ones (Pinocchio's order)."""
+    n, nu = IC[0], IC[5]
+    o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
+    return IC[o_iv + k] + (6 if IC[o_kind + k] == 3 else 1)
+
+
+@njit(cache=True, inline="always")
+def _add_JT_w(J, k, w, out, nc):
+    """``out += J[k]^T w``: the generalized force of a wrench w on body k (docs/model.md §2.1).
+
+    Only the first ``nc`` columns of ``J[k]`` can be non-zero (:func:`_support`); the others add exact zeros.
+    """
+    for r in range(nc):
         s = 0.0
         for i in range(6):
             s += J[k, i, r] * w[i]
         out[r] += s
 
 
-@njit(cache=True)
-def _add_JT_A_J(J, k, A, AJ, MA):
-    """``MA += J[k]^T A J[k]`` (``AJ`` (6, nv) is scratch): a body's added mass in joint space (2.1e)."""
-    n = MA.shape[0]
+@njit(cache=True, inline="always")
+def _add_JT_A_J(J, k, A, AJ, MA, nc):
+    """``MA += J[k]^T A J[k]`` (``AJ`` (6, nv) is scratch): a body's added mass in joint space (2.1e), over the
+    first ``nc`` columns of ``J[k]`` (the rest are zero)."""
+    n = nc
     for i in range(6):
         for c in range(n):
             s = 0.0
@@ -352,7 +365,7 @@ def _add_JT_A_J(J, k, A, AJ, MA):
             MA[r, c] += s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _added_mass_wrench(A, ab, vr, munk, h, m):
     """``h = A a_r (+ v_r x* (A v_r))``, ``m = A v_r``: a body's added-mass velocity wrench (2.1g)."""
     for i in range(6):
@@ -407,6 +420,7 @@ def hydro_terms(q, v, F, IC, uc):
     m = np.empty(6)
     for b in range(nb):
         k = bj[b]
+        nc = _support(IC, k)
         L = F[o_prm + 8 * b]
         D = F[o_prm + 8 * b + 1]
         Vol = F[o_prm + 8 * b + 2]
@@ -438,22 +452,22 @@ def hydro_terms(q, v, F, IC, uc):
                 ab[0] += w1 * ucl[2] - w2 * ucl[1] - ucd[0]
                 ab[1] += w2 * ucl[0] - w0 * ucl[2] - ucd[1]
                 ab[2] += w0 * ucl[1] - w1 * ucl[0] - ucd[2]
-            _add_JT_A_J(J, k, A, AJ, MA)
+            _add_JT_A_J(J, k, A, AJ, MA, nc)
             # m = A v_r ; h = A a + v_r x* m
             _added_mass_wrench(A, ab, vr, True, h, m)
-            _add_JT_w(J, k, h, hA)
+            _add_JT_w(J, k, h, hA, nc)
         # ---- buoyancy: f = R^T (-rho V g) at c
         if flags & FLAG_BUOYANCY:
             fb0 = -rho * Vol * (oR[k, 0, 0] * g0 + oR[k, 1, 0] * g1 + oR[k, 2, 0] * g2)
             fb1 = -rho * Vol * (oR[k, 0, 1] * g0 + oR[k, 1, 1] * g1 + oR[k, 2, 1] * g2)
             fb2 = -rho * Vol * (oR[k, 0, 2] * g0 + oR[k, 1, 2] * g1 + oR[k, 2, 2] * g2)
             wb = np.array((fb0, fb1, fb2, c1 * fb2 - c2 * fb1, c2 * fb0 - c0 * fb2, c0 * fb1 - c1 * fb0))
-            _add_JT_w(J, k, wb, GB)
+            _add_JT_w(J, k, wb, GB, nc)
         # ---- Froude-Krylov: the pressure gradient of an accelerating flow, rho V R^T du_c/dt at c   (2.1h)
         if current and (flags & FLAG_FROUDE_KRYLOV):
             ff0, ff1, ff2 = rho * Vol * ucd[0], rho * Vol * ucd[1], rho * Vol * ucd[2]
             wf = np.array((ff0, ff1, ff2, c1 * ff2 - c2 * ff1, c2 * ff0 - c0 * ff2, c0 * ff1 - c1 * ff0))
-            _add_JT_w(J, k, wf, tFK)
+            _add_JT_w(J, k, wf, tFK, nc)
         # ---- strip drag on the velocity relative to the current
         if flags & FLAG_DRAG:
             kn = 0.5 * rho * Cdn * D
@@ -495,7 +509,7 @@ def hydro_terms(q, v, F, IC, uc):
                 f6[5] += p0_ * fy - p1_ * fx
             for i in range(6):
                 wD[b, i] = f6[i]
-            _add_JT_w(J, k, f6, tD)
+            _add_JT_w(J, k, f6, tD, nc)
     if nh > 0:
         _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_mot + 6 * nu, MA, hA, tD, GB, tFK)
     for r in range(n):
@@ -525,6 +539,7 @@ def _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_h, MA, hA, tD, GB, tFK):
     w = np.empty(6)
     for hb in range(nh):
         k = IC[o_hj + hb]
+        nc = _support(IC, k)
         o = o_h + HULL_SIZE * hb
         A = F[o:o + 36].reshape((6, 6))
         Dl = F[o + 36:o + 72].reshape((6, 6))
@@ -548,17 +563,17 @@ def _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_h, MA, hA, tD, GB, tFK):
         ab[1] += w2 * ucl[0] - w0 * ucl[2] - ucd[1]
         ab[2] += w0 * ucl[1] - w1 * ucl[0] - ucd[2]
         if flags & FLAG_ADDED_MASS:
-            _add_JT_A_J(J, k, A, AJ, MA)
+            _add_JT_A_J(J, k, A, AJ, MA, nc)
             m = np.zeros(6)
             _added_mass_wrench(A, ab, vr, munk, w, m)
-            _add_JT_w(J, k, w, hA)
+            _add_JT_w(J, k, w, hA, nc)
         if flags & FLAG_DRAG:            # w_D = -(D_l v_r + D_q |v_r| v_r)
             for i in range(6):
                 s = 0.0
                 for j in range(6):
                     s += Dl[i, j] * vr[j]
                 w[i] = -(s + Dq[i] * abs(vr[i]) * vr[i])
-            _add_JT_w(J, k, w, tD)
+            _add_JT_w(J, k, w, tD, nc)
         if flags & FLAG_BUOYANCY:        # f_B = R^T (B up) at r_B, up = -g / |g|
             gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
             if gn > 0.0:
@@ -569,14 +584,14 @@ def _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_h, MA, hA, tD, GB, tFK):
                 w[3] = rB1 * fb2 - rB2 * fb1
                 w[4] = rB2 * fb0 - rB0 * fb2
                 w[5] = rB0 * fb1 - rB1 * fb0
-                _add_JT_w(J, k, w, GB)
+                _add_JT_w(J, k, w, GB, nc)
         if (flags & FLAG_FROUDE_KRYLOV) and (uniform or per_point):
             f0, f1, f2 = rho * Vol * ucd[0], rho * Vol * ucd[1], rho * Vol * ucd[2]
             w[0], w[1], w[2] = f0, f1, f2
             w[3] = rB1 * f2 - rB2 * f1
             w[4] = rB2 * f0 - rB0 * f2
             w[5] = rB0 * f1 - rB1 * f0
-            _add_JT_w(J, k, w, tFK)
+            _add_JT_w(J, k, w, tFK, nc)
 
 
 @njit(cache=True)
