@@ -128,8 +128,7 @@ def main(argv=None) -> int:
         from uvms_pin.plotting import paper_figures
 
         paths = paper_figures(results, out.path, formats=formats, jobs=args.jobs)
-        print(f"
-{len(paths)} figures in {out.target}/")
+        print(f"\n{len(paths)} figures in {out.target}/")
         if args.update_readme:
             update_readme("table", table, out.path / f"fig5_tracking_error.{formats[0]}")
 
