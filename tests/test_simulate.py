@@ -119,7 +119,7 @@ def test_compiled_stages_equal_the_integrators_bit_for_bit(setup, integrator):
     pulsed = plant.replace(disturbance=pulse)
     res = simulate(pulsed, NFTSMController(), ref, duration=0.06, integrator=integrator)
     assert np.any(res.delta[30] != 0) and np.all(res.delta[10] == 0)
-    assert compiled_stepper(plant, integrator, np.zeros((2, 9)), np.full(9, np.inf)) is not None
+    assert compiled_stepper(plant, integrator, np.zeros(9), 1, np.full(9, np.inf)) is not None
     bound = NFTSMController().bind(plant.layout)
     state = bound.initial_state()
     x = res.q[0].tolist() + res.v[0].tolist() + res.z[0].tolist()

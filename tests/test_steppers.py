@@ -58,8 +58,8 @@ def test_the_floating_uvms_steps_like_rk4_step(rexrov):
     ref = UVMSReference.from_world_helix(robot, helix, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     ctrl = UVMSController(vehicle=StationKeeping(), arm=up.NFTSMController())
     res = up.simulate(plant, ctrl, ref, disturbance=up.Pulse(30.0, start=0.01, duration=0.02))
-    X = np.zeros((2, plant.layout.nx))
-    assert isinstance(compiled_stepper(plant, "rk4", X, np.full(plant.layout.nx, np.inf)), ManifoldStepper)
+    x0 = np.zeros(plant.layout.nx)
+    assert isinstance(compiled_stepper(plant, "rk4", x0, 1, np.full(plant.layout.nx, np.inf)), ManifoldStepper)
     pulsed = plant.replace(disturbance=up.Pulse(30.0, start=0.01, duration=0.02))
     x = np.concatenate([res.q[0], res.v[0], res.z[0]])
     worst = 0.0
@@ -80,10 +80,9 @@ def test_manifold_steps_on_continuous_joints_equal_rk4_step():
     rng = np.random.default_rng(8)
     q = pin.integrate(kinova.model, pin.neutral(kinova.model), rng.uniform(-1.0, 1.0, kinova.nv))
     x = plant.state(q, rng.uniform(-0.5, 0.5, kinova.nv), rng.uniform(-0.2, 0.2, plant.layout.nz))
-    X = np.full((6, plant.layout.nx), np.nan)
-    X[0] = x
-    stepper = compiled_stepper(plant, "rk4", X, np.full(plant.layout.nx, np.inf))
+    stepper = compiled_stepper(plant, "rk4", x, 5, np.full(plant.layout.nx, np.inf))
     assert isinstance(stepper, ManifoldStepper)
+    X = stepper.X
     u = rng.uniform(-2.0, 2.0, plant.layout.nu)
     for k in range(5):
         assert stepper.step(k, 1e-3, u) == 0

@@ -744,13 +744,38 @@ def frame_positions(Q, F, IC, joint, p_frame):
 
 
 # ----------------------------------------------------------------------------- compiled steps
-# A run's step buffers live in one float array ``W`` (owned by its stepper, see uvms_pin.plant.stepper):
-# ``[x (nx) | stage state (nx) | k1..k4 (4 ndx) | |x| bounds (nx) | Delta (nv)]``. ``D`` (2 steps + 3, nv)
-# is the sampled disturbance on the half-step grid (0 rows: none), ``H`` (steps + 1, nv) the disturbance
-# held over each step (0 rows: none); ``X`` (steps + 1, nx) the run's stored states.
+# A run's buffers live in one float array ``W`` owned by its stepper (uvms_pin.plant.stepper):
+# ``[x (nx) | stage state (nx) | k1..k4 (4 ndx) | |x| bounds (nx) | Delta (nv) | increment (ndx) | F | uc |
+# D | H | Bv | tau | X]``: the plant's constants, the sampled disturbance ``D`` (2 steps + 3, nv) on the
+# half-step grid and the held one ``H`` (steps + 1, nv) (0 rows: none), a vehicle's ``B`` (6, k) and thrust
+# time constants, and the run's stored states ``X`` (steps + 1, nx). ``IC2`` is the plant's ``IC``, then the
+# free flyers' velocity indices, then :data:`RUN_HEADER` integers that locate the parts.
 
 #: Status of a step whose new state left its bounds: ``STATUS_OUT_OF_BOUNDS + i`` for entry i.
 STATUS_OUT_OF_BOUNDS = 1000
+#: Integers at the end of ``IC2``.
+RUN_HEADER = 21
+
+
+@njit(cache=True)
+def run_views(IC2, W):
+    """The parts of a run's buffer: ``(F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx)`` (views, no copies)."""
+    h = IC2.shape[0] - RUN_HEADER
+    nx, ndx, oF, nF, o_uc = IC2[h], IC2[h + 1], IC2[h + 2], IC2[h + 3], IC2[h + 4]
+    u0, u1, u2 = IC2[h + 5], IC2[h + 6], IC2[h + 7]
+    oD, nD, oH, nH, oB, kB, oT, nT = IC2[h + 8], IC2[h + 9], IC2[h + 10], IC2[h + 11], IC2[h + 12], \
+        IC2[h + 13], IC2[h + 14], IC2[h + 15]
+    i_zv, oX, nX, nIC, nlie = IC2[h + 16], IC2[h + 17], IC2[h + 18], IC2[h + 19], IC2[h + 20]
+    nv = IC2[6]
+    F = W[oF:oF + nF]
+    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
+    D = W[oD:oD + nD * nv].reshape((nD, nv))
+    H = W[oH:oH + nH * nv].reshape((nH, nv))
+    Bv = W[oB:oB + 6 * kB].reshape((6, kB))
+    tau = W[oT:oT + nT]
+    X = W[oX:oX + nX * nx].reshape((nX, nx))
+    lie = IC2[nIC:nIC + nlie]
+    return F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx
 
 
 @njit(cache=True)
@@ -784,7 +809,7 @@ def _accept(x0, xs, bnd, X, row):
 
 
 @njit(cache=True)
-def rk4_stage(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X):
+def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
     """Stage ``s`` (0..3) of the RK4 step ``k`` of a plant whose configuration is a vector space.
 
     The derivative at the stage state is ``k_s``; the next stage state ``x + c dt k_s`` is
@@ -793,15 +818,15 @@ def rk4_stage(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X):
     (the arithmetic of :func:`uvms_pin.sim.integrators.rk4_step`, bit for bit). Returns a status
     (0: ok; the codes of :func:`xdot`; :data:`STATUS_OUT_OF_BOUNDS` + entry).
     """
-    nx = X.shape[1]
-    n = IC[6]
+    F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
+    n = IC2[6]
     x0 = W[0:nx]
     xs = W[nx:2 * nx]
     o_k = 2 * nx
     bnd = W[o_k + 4 * nx:o_k + 5 * nx]
     d = W[o_k + 5 * nx:o_k + 5 * nx + n]
     _stage_delta(d, D, H, 2 * k + (s + 1) // 2, k)
-    out, status = xdot(xs, u, Mu, nle, d, F, IC, uc)
+    out, status = xdot(xs, u, Mu, nle, d, F, IC2, uc)
     if status:
         return status
     o = o_k + s * nx
@@ -819,18 +844,18 @@ def rk4_stage(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X):
 
 
 @njit(cache=True)
-def euler_stage(k, dt, u, Mu, nle, D, H, F, IC, uc, W, X):
+def euler_stage(k, dt, u, Mu, nle, IC2, W):
     """The semi-implicit Euler step ``k`` (the arithmetic of
     :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``."""
-    nx = X.shape[1]
-    n = IC[6]
+    F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
+    n = IC2[6]
     x0 = W[0:nx]
     xs = W[nx:2 * nx]
     o_k = 2 * nx
     bnd = W[o_k + 4 * nx:o_k + 5 * nx]
     d = W[o_k + 5 * nx:o_k + 5 * nx + n]
     _stage_delta(d, D, H, 2 * k, k)
-    out, status = xdot(x0, u, Mu, nle, d, F, IC, uc)
+    out, status = xdot(x0, u, Mu, nle, d, F, IC2, uc)
     if status:
         return status
     for i in range(nx):
@@ -933,19 +958,16 @@ def _step_state(x0, inc, IC, xs):
 
 
 @njit(cache=True)
-def rk4_stage_manifold(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X, veh_in, Bv, tau, i_zv, lie):
+def rk4_stage_manifold(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     """Stage ``s`` (0..3) of the RK4 step ``k`` on the configuration manifold: RKMK4 on the free flyers
-    whose velocity indices are ``lie`` (their stage twists corrected by ``dexp^-1`` of the stage increment,
-    docs/model.md §8), plain tangent RK4 elsewhere; the arithmetic of
-    :func:`uvms_pin.sim.integrators.rk4_step` with its integration done by :func:`integrate_config`.
-
-    ``W``: ``[x (nx) | stage state (nx) | k1..k4 (4 ndx) | bounds (nx) | Delta (nv) | increment (ndx)]``;
-    the vehicle's actuation (``veh_in``, ``Bv``, ``tau``, ``i_zv``) as :func:`xdot_vehicle` (``Bv`` (6, 0):
-    none). Returns a status as :func:`rk4_stage`.
+    (their stage twists corrected by ``dexp^-1`` of the stage increment, docs/model.md §8), plain tangent
+    RK4 elsewhere; the arithmetic of :func:`uvms_pin.sim.integrators.rk4_step` with its integration done
+    by :func:`integrate_config`. A vehicle's actuation (``veh_in``: its kernel input of the held command;
+    ``B`` and the time constants in the run's buffer) as :func:`xdot_vehicle`. Returns a status as
+    :func:`rk4_stage`.
     """
-    nx = X.shape[1]
-    nq, n = IC[4], IC[6]
-    ndx = nx - nq + n
+    F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
+    n = IC2[6]
     x0 = W[0:nx]
     xs = W[nx:2 * nx]
     o_k = 2 * nx
@@ -954,9 +976,9 @@ def rk4_stage_manifold(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X, veh_in, Bv, 
     inc = W[o_k + 4 * ndx + nx + n:o_k + 4 * ndx + nx + n + ndx]
     _stage_delta(d, D, H, 2 * k + (s + 1) // 2, k)
     if Bv.shape[1] > 0:
-        out, status = xdot_vehicle(xs, u, veh_in, Mu, nle, d, F, IC, uc, Bv, tau, i_zv)
+        out, status = xdot_vehicle(xs, u, veh_in, Mu, nle, d, F, IC2, uc, Bv, tau, i_zv)
     else:
-        out, status = xdot(xs, u, Mu, nle, d, F, IC, uc)
+        out, status = xdot(xs, u, Mu, nle, d, F, IC2, uc)
     if status:
         return status
     if s > 0:
@@ -973,7 +995,7 @@ def rk4_stage_manifold(s, k, dt, u, Mu, nle, D, H, F, IC, uc, W, X, veh_in, Bv, 
         c = dt / 6.0
         for i in range(ndx):
             inc[i] = c * (W[o_k + i] + 2.0 * (W[o_k + ndx + i] + W[o_k + 2 * ndx + i]) + W[o_k + 3 * ndx + i])
-    _step_state(x0, inc, IC, xs)
+    _step_state(x0, inc, IC2, xs)
     if s < 3:
         return STATUS_OK
     return _accept(x0, xs, bnd, X, k + 1)

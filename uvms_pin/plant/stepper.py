@@ -1,19 +1,26 @@
 """A run's compiled stepper: the integrator's stages in the plant's kernel, one call per stage.
 
-:func:`~uvms_pin.sim.simulate.simulate` steps a plant whose configuration is a
-vector space (revolute and prismatic joints), whose current is steady and
-whose actuators are all in the kernel (arm motors or direct torque) with a
-:class:`CompiledStepper`: per RK4 stage the Python side makes the two
-Pinocchio calls (``crba``, ``nonLinearEffects``) at the stage state and one
-compiled call does the rest (the disturbance from its table, the plant's
-derivative, the next stage state, and after the last stage the bounds check
-and the stored row). The arithmetic is that of
-:func:`~uvms_pin.sim.integrators.rk4_step` and
-:func:`~uvms_pin.sim.integrators.semi_implicit_euler_step` bit for bit (the tests
-compare whole runs). Other plants step through those functions.
+:func:`~uvms_pin.sim.simulate.simulate` steps a plant in a steady current (or
+still water) with a stepper from :func:`compiled_stepper`: per RK4 stage the
+Python side makes the two Pinocchio calls (``crba``, ``nonLinearEffects``) at
+the stage state and one compiled call does the rest (the disturbance from its
+table, the plant's derivative, a floating vehicle's thrusters, the next stage
+state, and after the last stage the bounds check and the stored row).
 
-The stepper owns its buffers and its Pinocchio ``Data``: two runs never share
-scratch space.
+- :class:`CompiledStepper`: revolute and prismatic joints (a vector space), RK4 or
+  semi-implicit Euler, the arithmetic of
+  :func:`~uvms_pin.sim.integrators.rk4_step` and
+  :func:`~uvms_pin.sim.integrators.semi_implicit_euler_step` bit for bit (the tests
+  compare whole runs).
+- :class:`ManifoldStepper`: RK4 on a configuration manifold (continuous joints, a
+  free-flyer vehicle: RKMK4), the configuration moved by the kernel's own
+  ``integrate_config`` (checked against ``pinocchio.integrate`` to 1e-14).
+
+A stepper owns one float buffer for its run: the state and stage state, the
+stage derivatives, the bounds, the plant's constants, the disturbance tables and
+the stored states ``X`` (which :func:`simulate` returns as the results), so that
+each stage call passes a few arrays only; and its own Pinocchio ``Data``: two
+runs never share scratch space.
 """
 
 from __future__ import annotations
@@ -26,80 +33,124 @@ from . import kernels as K
 __all__ = ["CompiledStepper", "ManifoldStepper", "compiled_stepper"]
 
 
-def compiled_stepper(plant, integrator: str, X: np.ndarray, bounds: np.ndarray, table=None, held=None):
-    """A stepper for this run (:class:`CompiledStepper`, or :class:`ManifoldStepper` for RK4 on a
-    configuration manifold: continuous joints, a floating vehicle), or None when the plant needs the
-    general integrators (a time-varying current; semi-implicit Euler on a manifold)."""
-    if not plant.compiled_dynamics:
-        return None
-    if plant.layout.euclidean and plant.vehicle_actuation is None:
-        if integrator in ("rk4", "semi_implicit_euler"):
-            return CompiledStepper(plant, integrator, X, bounds, table, held)
-        return None
-    if integrator == "rk4":
-        return ManifoldStepper(plant, X, bounds, table, held)
-    return None
-
-
-class CompiledStepper:
-    """The stages of one run's steps in the plant's kernel (see the module docstring).
+def compiled_stepper(plant, integrator: str, x0: np.ndarray, steps: int, bounds: np.ndarray, table=None,
+                     held=None):
+    """A stepper for a run of ``steps`` steps from ``x0`` (:class:`CompiledStepper`, or
+    :class:`ManifoldStepper` for RK4 on a configuration manifold), or None when the plant needs the
+    general integrators (a time-varying current; semi-implicit Euler on a manifold).
 
     Parameters
     ----------
     plant : Plant
-        Its ``compiled_dynamics`` must be true (steady current, actuators in the kernel).
     integrator : {"rk4", "semi_implicit_euler"}
-    X : ndarray (steps + 1, nx)
-        The run's state rows; row 0 is the initial state, row ``k + 1`` is written by :meth:`step`.
+    x0 : ndarray (nx,)
+        The initial state (row 0 of the stepper's ``X``).
+    steps : int
+        Steps of the run (``X`` has ``steps + 1`` rows, NaN until written).
     bounds : ndarray (nx,)
         ``|x_i| <= bounds[i]`` for a stored state (inf: no bound).
     table : ndarray (2 steps + 3, nv), optional
         ``Delta`` on the half-step grid ``j dt / 2``.
     held : ndarray (steps + 1, nv), optional
         ``Delta`` held over step k.
+    """
+    if not plant.compiled_dynamics:
+        return None
+    if plant.layout.euclidean and plant.vehicle_actuation is None:
+        if integrator in ("rk4", "semi_implicit_euler"):
+            return CompiledStepper(plant, integrator, x0, steps, bounds, table, held)
+        return None
+    if integrator == "rk4":
+        return ManifoldStepper(plant, x0, steps, bounds, table, held)
+    return None
+
+
+class _RunBuffer:
+    """The buffer ``W`` of one run and the integer constants ``IC2`` that locate its parts
+    (the layout is :func:`uvms_pin.plant.kernels.run_views`'s)."""
+
+    def __init__(self, plant, x0, steps, bounds, table, held, vehicle=None):
+        layout = plant.layout
+        nx, nq, nv, ndx = layout.nx, layout.nq, layout.nv, layout.ndx
+        F, IC, uc = plant.kernel_constants()
+        D = np.zeros((0, nv)) if table is None else np.ascontiguousarray(table, dtype=float)
+        H = np.zeros((0, nv)) if held is None else np.ascontiguousarray(held, dtype=float)
+        Bv, tau, i_zv = (np.zeros((6, 0)), np.zeros(0), nx) if vehicle is None else vehicle
+        lie = np.array(layout.lie_v, dtype=np.int64)
+        sizes = [("x", nx), ("xs", nx), ("k", 4 * ndx), ("bounds", nx), ("delta", nv), ("inc", ndx),
+                 ("F", F.size), ("uc", uc.size), ("D", D.size), ("H", H.size), ("Bv", Bv.size), ("tau", tau.size),
+                 ("X", (steps + 1) * nx)]
+        off, o = {}, 0
+        for name, size in sizes:
+            off[name] = o
+            o += size
+        W = np.empty(o)
+        W[:off["X"]] = 0.0
+        W[off["F"]:off["F"] + F.size] = F
+        W[off["uc"]:off["uc"] + uc.size] = uc.ravel()
+        W[off["D"]:off["D"] + D.size] = D.ravel()
+        W[off["H"]:off["H"] + H.size] = H.ravel()
+        W[off["Bv"]:off["Bv"] + Bv.size] = np.asarray(Bv, float).ravel()
+        W[off["tau"]:off["tau"] + tau.size] = tau
+        W[off["bounds"]:off["bounds"] + nx] = bounds
+        hdr = [nx, ndx, off["F"], F.size, off["uc"], *uc.shape, off["D"], D.shape[0], off["H"], H.shape[0],
+               off["Bv"], Bv.shape[1], off["tau"], tau.size, i_zv, off["X"], steps + 1, IC.size, lie.size]
+        assert len(hdr) == K.RUN_HEADER
+        self.IC2 = np.ascontiguousarray(np.concatenate([IC, lie, np.array(hdr, dtype=np.int64)]))
+        self.W = W
+        self.X = W[off["X"]:].reshape(steps + 1, nx)
+        self.X[:] = np.nan
+        self.X[0] = x0
+        self.x = W[0:nx]
+        self.xs = W[nx:2 * nx]
+        self.x[:] = x0
+        self.xs[:] = x0
+
+
+class CompiledStepper:
+    """The stages of one run's steps in the plant's kernel, on a vector-space configuration.
+
+    Parameters
+    ----------
+    plant : Plant
+        Its ``compiled_dynamics`` must be true (a steady current), without a vehicle's actuation.
+    integrator : {"rk4", "semi_implicit_euler"}
+    x0, steps, bounds, table, held
+        As :func:`compiled_stepper`.
 
     Attributes
     ----------
+    X : ndarray (steps + 1, nx)
+        The run's states: row 0 is ``x0``, row ``k + 1`` is written by step k.
     x : ndarray (nx,)
-        The current state (a view of the buffers: overwritten by every step).
+        The current state (a view of the buffer: overwritten by every step).
     xs : ndarray (nx,)
         After a failed step: the candidate state that failed.
     """
 
-    def __init__(self, plant, integrator, X, bounds, table=None, held=None):
-        layout = plant.layout
-        nx, nq, nv = layout.nx, layout.nq, layout.nv
+    def __init__(self, plant, integrator, x0, steps, bounds, table=None, held=None):
+        buf = _RunBuffer(plant, x0, steps, bounds, table, held)
+        nq, nv = plant.layout.nq, plant.layout.nv
         self._model = plant.model
         self._pd = plant.create_data().pin_data
-        self._F, self._IC, self._uc = plant.kernel_constants()
-        self.W = np.zeros(5 * nx + 2 * nx + nv)
-        self.x = self.W[0:nx]
-        self.xs = self.W[nx:2 * nx]
-        self.x[:] = X[0]
-        self.xs[:] = X[0]
-        self.W[6 * nx:7 * nx] = bounds
+        self._IC2, self.W, self.X, self.x, self.xs = buf.IC2, buf.W, buf.X, buf.x, buf.xs
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._q, self._v = self.x[:nq], self.x[nq:nq + nv]
-        self._X = X
-        self._D = np.zeros((0, nv)) if table is None else np.ascontiguousarray(table, dtype=float)
-        self._H = np.zeros((0, nv)) if held is None else np.ascontiguousarray(held, dtype=float)
         self.step = self._rk4 if integrator == "rk4" else self._euler
 
     def _rk4(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
         crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage
-        m, d, qs, vs = self._model, self._pd, self._qs, self._vs
-        D, H, F, IC, uc, W, X = self._D, self._H, self._F, self._IC, self._uc, self.W, self._X
+        m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
         for s in range(4):
-            st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), D, H, F, IC, uc, W, X)
+            st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
             if st:
                 return st
         return 0
 
     def _euler(self, k: int, dt: float, u: np.ndarray) -> int:
         m, d, q, v = self._model, self._pd, self._q, self._v
-        return K.euler_stage(k, dt, u, pin.crba(m, d, q), pin.nonLinearEffects(m, d, q, v), self._D, self._H,
-                             self._F, self._IC, self._uc, self.W, self._X)
+        return K.euler_stage(k, dt, u, pin.crba(m, d, q), pin.nonLinearEffects(m, d, q, v), self._IC2, self.W)
 
 
 class ManifoldStepper:
@@ -110,47 +161,33 @@ class ManifoldStepper:
     (``vehicle_actuation.kernel_input``) once per step.
     """
 
-    def __init__(self, plant, X, bounds, table=None, held=None):
+    def __init__(self, plant, x0, steps, bounds, table=None, held=None):
         layout = plant.layout
-        nx, nq, nv, ndx = layout.nx, layout.nq, layout.nv, layout.ndx
+        veh = plant.vehicle_actuation
+        vehicle = None
+        if veh is not None:
+            Bv, tau = veh.kernel_arrays()
+            vehicle = (Bv, tau, layout.nx - veh.nz)
+        buf = _RunBuffer(plant, x0, steps, bounds, table, held, vehicle)
+        nq, nv = layout.nq, layout.nv
         self._model = plant.model
         self._pd = plant.create_data().pin_data
-        self._F, self._IC, self._uc = plant.kernel_constants()
-        self.W = np.zeros(2 * nx + 4 * ndx + nx + nv + ndx)
-        self.x = self.W[0:nx]
-        self.xs = self.W[nx:2 * nx]
-        self.x[:] = X[0]
-        self.xs[:] = X[0]
-        o = 2 * nx + 4 * ndx
-        self.W[o:o + nx] = bounds
+        self._IC2, self.W, self.X, self.x, self.xs = buf.IC2, buf.W, buf.X, buf.x, buf.xs
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
-        self._X = X
-        self._D = np.zeros((0, nv)) if table is None else np.ascontiguousarray(table, dtype=float)
-        self._H = np.zeros((0, nv)) if held is None else np.ascontiguousarray(held, dtype=float)
-        self._lie = np.array(layout.lie_v, dtype=np.int64)
-        veh = plant.vehicle_actuation
         self._veh = veh
-        if veh is None:
-            self._Bv, self._tau, self._n_u, self._i_zv = np.zeros((6, 0)), np.zeros(0), layout.nu, nx
-        else:
-            self._Bv, self._tau = veh.kernel_arrays()
-            self._n_u = layout.nu - veh.nu
-            self._i_zv = nx - veh.nz
+        self._n_u = layout.nu - (0 if veh is None else veh.nu)
         self._none = np.zeros(0)
 
     def step(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
         crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage_manifold
-        m, d, qs, vs = self._model, self._pd, self._qs, self._vs
-        D, H, F, IC, uc, W, X = self._D, self._H, self._F, self._IC, self._uc, self.W, self._X
+        m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
         if self._veh is None:
             ua, vin = u, self._none
         else:
             ua, vin = u[:self._n_u], self._veh.kernel_input(u[self._n_u:])
-        Bv, tau, i_zv, lie = self._Bv, self._tau, self._i_zv, self._lie
         for s in range(4):
-            st = stage(s, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), D, H, F, IC, uc, W, X, vin, Bv, tau, i_zv,
-                       lie)
+            st = stage(s, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin)
             if st:
                 return st
         return 0

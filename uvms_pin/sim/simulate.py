@@ -258,8 +258,12 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
             raise StateError(f"x0 must be {nx} finite numbers (q ({nq}), v ({nv}), z ({layout.nz})), got shape "
                              f"{x.shape}")
 
-    X = np.full((steps + 1, nx), np.nan)
-    X[0] = x
+    fast = compiled_stepper(plant, integrator, x, steps, bvec, None if table is None else table.table, held)
+    if fast is not None:
+        X = fast.X                           # the stepper's buffer holds the stored states
+    else:
+        X = np.full((steps + 1, nx), np.nan)
+        X[0] = x
     U = np.full((steps + 1, nu), np.nan)
     Ucmd = np.full((steps + 1, nu), np.nan)
     drive = Drive(plant, step, dt, m)
@@ -280,7 +284,6 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     k = 0
     update = bound.update_trusted
     signals = bound.signals
-    fast = compiled_stepper(plant, integrator, X, bvec, None if table is None else table.table, held)
     if fast is not None:
         x = fast.x                           # the stepper's state: overwritten in place by each step
         meas = Measurement(x[:i_v], x[i_v:i_z], x[i_z:])
