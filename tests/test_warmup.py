@@ -10,8 +10,9 @@ from uvms_pin.config import paper_spec
 from uvms_pin.errors import ParameterError
 
 #: Kernels every paper run and every UVMS run call (plant, hydrodynamics, controllers, thrusters).
-EXPECTED = ("uvms_pin.plant.kernels.xdot", "uvms_pin.plant.kernels.hydro_terms", "uvms_pin.control.pd.pd_law",
-            "uvms_pin.control.kernels.cascade_law", "uvms_pin.physics.vehicle_actuation.thrust_lag_rate")
+EXPECTED = ("uvms_pin.plant.kernels.rk4_stage", "uvms_pin.plant.kernels.rk4_stage_manifold",
+            "uvms_pin.plant.kernels.hydro_terms", "uvms_pin.control.pd.pd_law", "uvms_pin.control.kernels.cascade_law",
+            "uvms_pin.control.vehicle_kernels.station_law", "uvms_pin.physics.thrusters.poly_thrusts")
 
 
 def test_warmup_runs_both_scenarios_and_names_the_kernels(capsys):
@@ -26,7 +27,7 @@ def test_warmup_runs_both_scenarios_and_names_the_kernels(capsys):
 
 def test_compiled_kernels_count_each_signature_once():
     kernels = warm_up([paper_spec().select(["PD"])], steps=2, say=lambda s: None)
-    assert "uvms_pin.plant.kernels.xdot" in kernels and "uvms_pin.control.pd.pd_law" in kernels
+    assert "uvms_pin.plant.kernels.rk4_stage" in kernels and "uvms_pin.control.pd.pd_law" in kernels
     assert kernels == compiled_kernels()
     for name, (new, cached) in kernels.items():
         assert new >= 0 and cached >= 0 and new + cached >= 1, name
