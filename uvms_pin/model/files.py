@@ -7,23 +7,37 @@ from pathlib import Path
 
 from ..errors import ModelError, ModelFileNotFoundError
 
-__all__ = ["default_urdf_path", "example_robot_urdf", "read_urdf"]
+__all__ = ["default_urdf_path", "reach_alpha5_urdf", "example_robot_urdf", "read_urdf"]
 
 
-def default_urdf_path() -> Path:
-    """Path of the packaged 3-link arm ``uvms_arm3.urdf`` (works installed or from a checkout)."""
+def _packaged_urdf(name: str) -> Path:
+    """Path of a URDF shipped in the package's ``urdf/`` folder (works installed or from a checkout)."""
     try:
-        p = Path(str(resources.files("uvms_pin.urdf").joinpath("uvms_arm3.urdf")))
+        p = Path(str(resources.files("uvms_pin.urdf").joinpath(name)))
         if p.is_file():
             return p
     except (ModuleNotFoundError, TypeError, FileNotFoundError):  # pragma: no cover - layout fallback
         pass
-    p = Path(__file__).resolve().parents[2] / "urdf" / "uvms_arm3.urdf"
+    p = Path(__file__).resolve().parents[2] / "urdf" / name
     if p.is_file():
         return p
     raise ModelFileNotFoundError(  # pragma: no cover - broken install
-        "the packaged URDF uvms_arm3.urdf was not found; reinstall uvms-pin (pip install -e .)"
+        f"the packaged URDF {name} was not found; reinstall uvms-pin (pip install -e .)"
     )
+
+
+def default_urdf_path() -> Path:
+    """Path of the packaged 3-link arm ``uvms_arm3.urdf`` (works installed or from a checkout)."""
+    return _packaged_urdf("uvms_arm3.urdf")
+
+
+def reach_alpha5_urdf() -> Path:
+    """Path of the packaged Reach Alpha 5 ``reach_alpha5.urdf`` (4 revolute joints, jaws closed).
+
+    Written from the manufacturer's published kinematic and dynamic properties; the sources are named in
+    the file.
+    """
+    return _packaged_urdf("reach_alpha5.urdf")
 
 
 def example_robot_urdf(name: str = "ur5") -> Path:
