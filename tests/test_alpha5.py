@@ -32,7 +32,7 @@ D0, A0, A2, D3 = 46.2, 20.0, 20.0, -180.0
 
 
 def dh_tip(q) -> np.ndarray:
-    """The jaw tip (mm) in the URDF's base frame, from Table 1 by hand (standard DH, then Rz(-pi) to the base)."""
+    """The jaw tip (mm) in the URDF's base frame (DH frame {0}), from Table 1 by hand (standard DH)."""
     rows = [(D0, q[0] + np.pi, A0, np.pi / 2), (0.0, q[1] + THETA_C - np.pi / 2, A1, np.pi),
             (0.0, q[2] + THETA_C - np.pi / 2, A2, -np.pi / 2), (D3, q[3] + np.pi / 2, 0.0, np.pi / 2)]
     T = np.eye(4)
@@ -40,8 +40,7 @@ def dh_tip(q) -> np.ndarray:
         ct, st, ca, sa = np.cos(th), np.sin(th), np.cos(al), np.sin(al)
         T = T @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d],
                           [0, 0, 0, 1.0]])
-    p = T[:3, 3]
-    return np.array([-p[0], -p[1], p[2]])  # the base link is DH frame {0} turned by pi about z
+    return T[:3, 3]                                         # the base link is DH frame {0}
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +75,8 @@ def test_joint_limits_as_published(alpha):
 
 
 def test_tip_is_the_dh_tip_at_zero_and_anywhere(alpha):
-    assert np.allclose(dh_tip(np.zeros(4)), (80.0, 0.0, 80.9), atol=1e-9)          # by hand: q = 0 folds the arm
-    assert np.allclose(alpha.ee_position(np.zeros(4)) * 1e3, (80.0, 0.0, 80.9), atol=1e-3)   # within 1 um
+    assert np.allclose(dh_tip(np.zeros(4)), (-80.0, 0.0, 80.9), atol=1e-9)          # by hand: q = 0 folds the arm
+    assert np.allclose(alpha.ee_position(np.zeros(4)) * 1e3, (-80.0, 0.0, 80.9), atol=1e-3)   # within 1 um
     rng = np.random.default_rng(5)
     for q in rng.uniform(np.array(LIMITS)[:, 0], np.array(LIMITS)[:, 1], size=(20, 4)):
         assert np.allclose(alpha.ee_position(q) * 1e3, dh_tip(q), atol=1e-6)

@@ -14,12 +14,14 @@
          alpha_description/xacro/alpha.urdf.xacro); effort 9 N m and velocity 0.5 rad/s as in the manufacturer's
          description Reach-Robotics/reach_robotics_sdk, ROS2/bpl_alpha_description/urdf/alpha_5.urdf.xacro.
 
-  Frames. Every link frame below is the datasheet's inertial frame of that link ([DS] section 2 and Figure 7):
+  Frames. The base link is DH frame {0} of [DS] Table 1 (z the axis_e axis), which is also the base frame of the
+  manufacturer's description, its base module along -x: the same joint zeros and senses, the jaw tip within
+  1.5 mm of that description's chain (its shoulder height 47 mm against the datasheet's d0 = 46.2 mm).
+  Every moving link frame below is the datasheet's inertial frame of that link ([DS] section 2 and Figure 7):
   inertial frame {i} (i = 1..4) sits at the origin of DH frame {i-1}, rotated about z_{i-1} by the joint's DH
-  angle; inertial frame {0} is DH frame {0} turned by pi about z. So the COMs, inertias and centres of buoyancy
-  of [DS] Tables 2-3 are entered as published, and each joint origin below is the constant part of one DH row
-  (Tz(d) Tx(a) Rx(alpha) Rz(offset)), the rpy computed from it. The joint value q is the DH variable theta_i of
-  [DS] Table 1 (the Alpha's own joint reading):
+  angle. So the COMs, inertias and centres of buoyancy of [DS] Tables 2-3 are entered as published, and each
+  joint origin below is the constant part of one DH row (Tz(d) Tx(a) Rx(alpha) Rz(offset)), the rpy computed
+  from it. The joint value q is the DH variable theta_i of [DS] Table 1 (the Alpha's own joint reading):
 
       joint   Reach name   DH row   d (mm)   theta               a (mm)   alpha
       axis_e  base yaw     0        46.2     q_e + pi            20       pi/2
@@ -47,7 +49,11 @@
   <material name="alpha_black"><color rgba="0.3 0.3 0.3 1.0"/></material>
 
   <!-- Link 0 (Reach M3 inline module), fixed to the mount. [DS] Table 2 link 0: 0.234 kg,
-       COM (-52.425, -7.120, -0.037) mm; Table 3: 0.157 L at (-53, -3, -1) mm. -->
+       COM (-52.425, -7.120, -0.037) mm; Table 3: 0.157 L at (-53, -3, -1) mm -> a 40 mm cylinder 0.124937 m
+       long along x. [DS] places inertial frame {0} at DH frame {0} "after the rotation pi"; these numbers are
+       entered in DH frame {0} itself, where they put the module along -x as the manufacturer's description
+       does (its M3 inline collision cylinder at x = -0.075 m, and Robotic-Decision-Making-Lab/alpha's
+       inertial origin at x = -0.055 m). The module only adds mass to the vehicle it is fixed to. -->
   <link name="alpha_base_link">
     <inertial>
       <origin xyz="-0.052425 -0.007120 -0.000037" rpy="0 0 0"/>
@@ -66,11 +72,11 @@
     </collision>
   </link>
 
-  <!-- axis_e: DH row 0 turns about z0; the pi of "theta_0 + pi" is the turn of inertial frame {0}. -->
+  <!-- axis_e: DH row 0 turns about z0 by theta_0 + pi: the offset pi is the origin's yaw. -->
   <joint name="axis_e" type="revolute">
     <parent link="alpha_base_link"/>
     <child link="alpha_link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <origin xyz="0 0 0" rpy="0 0 3.141592653589793"/>
     <axis xyz="0 0 1"/>
     <limit lower="0.0" upper="6.10" effort="9.0" velocity="0.5"/>
   </joint>
