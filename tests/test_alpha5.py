@@ -113,8 +113,10 @@ def test_alpha_on_the_bluerov2_heavy(alpha):
 
 
 def test_scenario_runs_one_second():
+    text = SCENARIO.read_text()
+    assert "rho = 1025" in text and "2.3 N buoyant" in text          # the water and the vehicle's trim are stated
     sc = Scenario.from_toml(SCENARIO).with_overrides({"simulation.duration": 1.0}).select(["NN-NFTSM"])
-    assert sc.n == 4
+    assert sc.n == 4 and sc.get("vehicle.name") == "bluerov2_heavy"
     res = sc.run()["NN-NFTSM"]
     assert res.status == "complete"
     assert res.t[-1] == pytest.approx(1.0, abs=1e-9)
