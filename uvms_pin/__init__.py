@@ -35,6 +35,7 @@ from .sim.integrators import STEPPERS, rk4_step, semi_implicit_euler_step
 from .model.fit import FittedCylinder, fit_link_cylinders
 from .model.robot import (ArmModel, Cylinder, HullBody, LinkCylinder, RobotDescription, RobotModel,
                           default_urdf_path, example_robot_urdf, load_arm, load_robot)
+from .model.files import reach_alpha5_urdf
 from .model.uvms import load_uvms
 from .physics.thrusters import ThrustCurve, allocate, allocation_matrix
 from .physics.vehicle_actuation import BodyWrench, Thrusters
@@ -67,7 +68,7 @@ __all__ = [
     # control types
     "Measurement", "BoundController", "PDGains", "CascadeGains", "MotorConstants", "LinearSurface", "NFTSMSurface",
     "RBFGrid", "Cylinder", "LinkCylinder", "FittedCylinder", "load_robot",
-    "load_arm", "fit_link_cylinders", "default_urdf_path", "example_robot_urdf",
+    "load_arm", "fit_link_cylinders", "default_urdf_path", "example_robot_urdf", "reach_alpha5_urdf",
     # water
     "HydroParams", "HydroCoefficients", "HydroModel", "HydroTerms", "added_mass_matrix", "reference_terms",
     "CurrentField", "NoCurrent", "UniformCurrent", "OscillatingCurrent", "DepthProfileCurrent",
