@@ -439,8 +439,9 @@ class StationKeeping(ControllerBase):
         q_d, v_d, a_d = ref
         w_ff = self.feedforward_wrench(q, v, a_d[self._arm]) if self.feedforward else self._zero6
         f, u, xi, e, w = np.empty(self.nu), np.empty(self.nu), np.empty(6), np.empty(6), np.empty(6)
-        s = station_law(q, v, q_d, v_d, state.integral, self.restoring(q), w_ff, self._P, float(period), f, u, xi,
-                        e, w)
+        G = pin.computeGeneralizedGravity(self.robot.model, self._data, q)      # g_hat = G - G_B, in the kernel
+        s = station_law(q, v, q_d, v_d, state.integral, G, self.nominal.buoyancy_forces(q), w_ff, self._P,
+                        float(period), f, u, xi, e, w)
         if s < 0.0:
             raise StateError(f"{self.label}: non-finite desired wrench {w} (check meas and ref)")
         if self.allocator is None:
