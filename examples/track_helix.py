@@ -78,8 +78,9 @@ def main(argv=None) -> int:
     ap.add_argument("--format", dest="formats", nargs="+", default=["png"], metavar="FMT",
                     help="figure file format(s): png (default), svg, pdf")
     ap.add_argument("--no-figures", action="store_true", help="skip the figures")
-    ap.add_argument("--jobs", type=int, default=min(4, (os.cpu_count() or 1) // 2) or 1,
-                    help="processes drawing the figures side by side (default: half the CPUs, at most 4)")
+    ap.add_argument("--jobs", type=int, default=min(4, os.cpu_count() or 1),
+                    help="processes drawing the figures side by side (default: the CPUs, at most 4; on two "
+                         "cores 2 takes 0.86 x the wall time of 1)")
     ap.add_argument("--meshcat", action="store_true", help="replay the comparison in a Meshcat viewer")
     ap.add_argument("--speed", type=float, default=1.0, help="Meshcat replay speed (1 = real time)")
     ap.add_argument("--update-readme", action="store_true", help=argparse.SUPPRESS)
