@@ -33,7 +33,7 @@ from ..checks import check_number
 from ..errors import ModelError, ModelFileNotFoundError, ParameterError, StateError
 
 from .bodies import Cylinder, HullBody, LinkCylinder, rotation_with_z
-from .files import default_urdf_path, example_robot_urdf, read_urdf
+from .files import default_urdf_path, example_robot_urdf, urdf_links
 from .joints import (FREE_FLYER_V, JOINT_KINDS, KIND_CODES, check_joints, default_ee_frame, joint_kind,
                      lock_joints)
 
@@ -439,19 +439,18 @@ def load_robot(urdf: str | os.PathLike | None = None, *, ee_frame: str | None = 
                          "so that every tag is closed") from None
     if root.tag != "robot":
         raise ModelError(f"{source}: malformed URDF: the root element is <{root.tag}>, expected <robot>")
-    robot = read_urdf(path)
-    if robot.robot is None or not robot.robot.links:
+    links = urdf_links(root, source)
+    if not links:
         raise ModelError(f"{source}: malformed URDF: no <link> elements found")
 
     # Physical sanity of every link, before Pinocchio merges them.
-    for link in robot.robot.links:
-        inertial = link.inertial
-        if inertial is None:
+    for link in links:
+        if link.mass is None:
             continue
-        m = inertial.mass
-        if m is None or not math.isfinite(m) or m < 0:
+        m = link.mass
+        if not math.isfinite(m) or m < 0:
             raise ModelError(f"{source}: link {link.name!r} has mass {m}; masses must be >= 0 kg")
-        I = inertial.inertia
+        I = link.inertia
         if I is not None:
             I = np.asarray(I, float)
             if not np.all(np.isfinite(I)) or np.linalg.eigvalsh(0.5 * (I + I.T)).min() < -1e-12:
@@ -487,7 +486,7 @@ def load_robot(urdf: str | os.PathLike | None = None, *, ee_frame: str | None = 
         fitted = {k: c for k, c in fit_link_cylinders(path).items() if k not in user and k in link_frames}
 
     bodies, missing, sources = [], [], {}
-    for link in robot.robot.links:
+    for link in links:
         if link.name not in link_frames:
             continue
         joint, jMl = link_frames[link.name]
@@ -500,20 +499,17 @@ def load_robot(urdf: str | os.PathLike | None = None, *, ee_frame: str | None = 
             placements.append((pin.SE3(pin.rpy.rpyToMatrix(*map(float, given.rpy)),
                                        np.asarray(given.xyz, float)), given.length, given.diameter))
         else:
-            for col in link.collisions or []:
-                g = col.geometry
-                if g is not None and g.cylinder is not None:
-                    sources[link.name] = "urdf"
-                    placements.append((_se3_from_origin(col.origin), _positive(
-                        f"{source}: link {link.name!r} collision cylinder length", g.cylinder.length),
-                        2.0 * _positive(f"{source}: link {link.name!r} collision cylinder radius",
-                                        g.cylinder.radius)))
+            for lMc, length, radius in link.cylinders:
+                sources[link.name] = "urdf"
+                placements.append((lMc, _positive(f"{source}: link {link.name!r} collision cylinder length", length),
+                                   2.0 * _positive(f"{source}: link {link.name!r} collision cylinder radius",
+                                                   radius)))
         for lMc, L, D in placements:
             jMc = jMl * lMc
             bodies.append(LinkCylinder(link=link.name, joint=joint - 1,
                                        center=np.array(jMc.translation, float),
                                        axis=np.array(jMc.rotation[:, 2], float), length=L, diameter=D))
-        mass = link.inertial.mass if link.inertial is not None else 0.0
+        mass = link.mass if link.mass is not None else 0.0
         if not placements and mass > 0:
             missing.append(link.name)
 
