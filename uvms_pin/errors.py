@@ -114,3 +114,9 @@ class CampaignInterrupted(UvmsError, KeyboardInterrupt):
     def __init__(self, message: str, *, result=None):
         super().__init__(message)
         self.result = result
+
+
+class CampaignError(ParameterError):
+    """A campaign cannot run as asked: a damaged or incomplete sample file in its output folder, samples
+    of another campaign there, or a malformed scheduler address. The message names the file (and line)
+    or the field at fault, and the fix."""

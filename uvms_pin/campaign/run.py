@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CampaignInterrupted, ParameterError
-from .executors import connect, default_workers, run_dask, run_pool, run_serial
+from .executors import DEFAULT_RETRIES, check_scheduler, connect, default_workers, run_dask, run_pool, run_serial
 from .report import summary_text, write_report
 from .spec import Campaign
 from .stats import list_failures, summarize
@@ -39,12 +39,14 @@ class CampaignResult:
     computed : list of int
         Indices computed by this call (the others were read back from ``out``).
     missing : list of int
-        Indices with no record (lost to a worker failure or an interruption).
+        Indices with no record (an interruption, or a Dask task lost
+        otherwise than by worker deaths); ``resume`` runs them.
     out : pathlib.Path or None
         The output folder.
     lost : dict index -> str
-        Why each sample lost to a worker failure was lost (they are in
-        ``missing``; ``resume`` runs them again).
+        The samples whose worker died (or whose Dask task was lost) in this
+        call, with the last such event: retried, or recorded as an error
+        with the reason (``record["lost"]``), or missing.
     """
 
     campaign: Campaign
@@ -69,7 +71,8 @@ class CampaignResult:
 
 
 def run_campaign(campaign: Campaign, workers: int | None = None, scheduler=None, out=None,
-                 resume: bool = False, progress: Callable | None = None) -> CampaignResult:
+                 resume: bool = False, progress: Callable | None = None, *, retries: int = DEFAULT_RETRIES,
+                 chunk: int | None = None) -> CampaignResult:
     """Run every sample of a campaign and write the report.
 
     Parameters
@@ -91,6 +94,17 @@ def run_campaign(campaign: Campaign, workers: int | None = None, scheduler=None,
         compute only the missing samples.
     progress : callable(done, total, record), optional
         Called in this process after each sample finishes.
+    retries : int
+        Times a sample whose worker process died (killed, out of memory, a
+        crash in compiled code) is run again, default 2; then it is recorded
+        as an error with the reason (``"worker died (signal 9, SIGKILL) ..."``)
+        and the campaign goes on. On Dask, worker deaths are retried by the
+        scheduler (its ``allowed-failures``) and ``retries`` applies to
+        errors raised by a task.
+    chunk : int, optional
+        Samples a local worker is given at once (each still reported as it
+        finishes); default: many while much is left, fewer towards the end
+        (:func:`~.pool.chunk_size`). The results never depend on it.
 
     Returns
     -------
@@ -99,8 +113,12 @@ def run_campaign(campaign: Campaign, workers: int | None = None, scheduler=None,
     Raises
     ------
     ParameterError
-        ``out`` holds sample files and ``resume`` is False, or they belong to
-        another campaign; bad ``workers``.
+        ``out`` holds sample files and ``resume`` is False; bad ``workers``,
+        ``retries`` or ``chunk``.
+    CampaignError
+        ``out`` holds samples of another campaign (the message names the
+        fields that differ), or a damaged sample file (named, with the line);
+        a malformed ``scheduler`` address (:func:`~.executors.check_scheduler`).
     CampaignInterrupted
         Ctrl-C (or a ``KeyboardInterrupt`` from ``progress``). The finished
         samples are kept in ``out`` and the report is written for them.
@@ -110,15 +128,21 @@ def run_campaign(campaign: Campaign, workers: int | None = None, scheduler=None,
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer))
                                 or workers < 1):
         raise ParameterError(f"workers must be an integer >= 1, got {workers!r}")
+    for name, value, low in (("retries", retries, 0), ("chunk", chunk, 1)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))
+                                  or value < low):
+            raise ParameterError(f"{name} must be an integer >= {low}, got {value!r}")
+    if isinstance(scheduler, str):
+        check_scheduler(scheduler)       # before anything is read or started
     client, own_client = connect(scheduler) if scheduler is not None else (None, False)
     try:
-        return _run(campaign, workers, client, out, resume, progress)
+        return _run(campaign, workers, client, out, resume, progress, int(retries), chunk)
     finally:
         if own_client:
             client.close()
 
 
-def _run(campaign, workers, client, out, resume, progress) -> CampaignResult:
+def _run(campaign, workers, client, out, resume, progress, retries, chunk) -> CampaignResult:
     N = int(campaign.n_samples)
     out = None if out is None else Path(out)
     records: dict = {}
@@ -138,20 +162,20 @@ def _run(campaign, workers, client, out, resume, progress) -> CampaignResult:
 
     def on_lost(task, message):
         lost[task.index] = message
-        log.warning("sample %d was lost (%s); it is missing, resume runs it again", task.index, message)
+        log.warning("sample %d: %s", task.index, message)
 
     interrupted = None
     if todo:
         tasks = [make_task(campaign, campaign.sample(i)) for i in todo]
         try:
             if client is not None:
-                run_dask(tasks, client, on_record, on_lost)
+                run_dask(tasks, client, on_record, on_lost, retries=retries)
             else:
                 w = min(default_workers() if workers is None else int(workers), len(tasks))
                 if w == 1:
                     run_serial(tasks, on_record)
                 else:
-                    run_pool(tasks, w, on_record, on_lost)
+                    run_pool(tasks, w, on_record, on_lost, retries=retries, chunk=chunk)
         except KeyboardInterrupt as exc:
             interrupted = exc
     result = _finish(campaign, records, computed, lost, out)

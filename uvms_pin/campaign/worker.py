@@ -8,6 +8,7 @@ figures (``"vehicle"``: :func:`uvms_pin.config.uvms_metrics`).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import platform
@@ -15,6 +16,7 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass
+from pathlib import Path
 
 from ..config import Built, RunSpec, build_controllers, build_plant, build_reference, iter_run, simulate_kwargs
 from ..config.uvms import vehicle_figures
@@ -23,10 +25,18 @@ from ..sim import metrics
 from .perturb import sample_spec
 from .spec import Campaign, Sample
 
-__all__ = ["Task", "make_task", "execute", "run_sample", "run_metrics", "nominal_parts", "RECORD_FORMAT"]
+__all__ = ["Task", "make_task", "execute", "run_sample", "run_metrics", "nominal_parts", "lost_record",
+           "RECORD_FORMAT", "FAULT_ENV"]
 
 #: Format tag of the per-sample record files.
 RECORD_FORMAT = "uvms_pin.campaign.sample/2"     # 2: joints by name
+
+#: Fault injection, for tests only: a JSON object in this environment variable makes the worker that is
+#: given sample ``i`` die at once with status 137 (``os._exit``, as an out-of-memory kill would leave it)
+#: for ``i`` in ``"exit"``, only the first time for each if ``"once"`` names a folder (a marker file per
+#: sample is made there), and hang (until it is killed) for ``i`` in ``"hang"``:
+#: ``{"exit": [3], "once": "/tmp/markers", "hang": [5, 6]}``. Unset, nothing happens.
+FAULT_ENV = "UVMS_PIN_CAMPAIGN_FAULT"
 
 @dataclass(frozen=True)
 class Task:
@@ -83,16 +93,50 @@ def _reraise_interrupt(exc: BaseException) -> None:
         raise KeyboardInterrupt from exc
 
 
+def _injected_fault(index: int) -> None:
+    """The fault :data:`FAULT_ENV` asks for at sample ``index`` (tests only)."""
+    plan = os.environ.get(FAULT_ENV)
+    if not plan:
+        return
+    plan = json.loads(plan)
+    if index in plan.get("hang", ()):
+        while True:
+            time.sleep(60)
+    if index in plan.get("exit", ()):
+        if plan.get("once"):
+            try:
+                os.close(os.open(Path(plan["once"]) / f"{index:05d}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            except FileExistsError:
+                return                    # died here once already
+        os._exit(137)
+
+
+def _record_head(task: Task) -> dict:
+    return {"format": RECORD_FORMAT, "fingerprint": task.fingerprint, "index": task.index,
+            "seed": task.seed, "parameters": task.parameters, "status": "ok", "message": "",
+            "controllers": {}}
+
+
+def lost_record(task: Task, message: str) -> dict:
+    """The record of a sample that could not be run (its worker died on every attempt): status ``"error"``.
+
+    ``"lost": True`` marks it; the summary counts it as an error of every
+    controller, and ``failures.json`` lists it with ``message``.
+    """
+    rec = _record_head(task)
+    rec.update(status="error", message=message, lost=True, wall_time=0.0, worker="")
+    return rec
+
+
 def execute(task: Task) -> dict:
     """Run one sample: build its plant once, run every controller on it, keep the metrics.
 
     An exception inside a sample (a model the scenario rejects, a controller
     that raises) is recorded, not raised: the record's status is ``"error"``.
     """
+    _injected_fault(task.index)
     t0 = time.perf_counter()
-    rec = {"format": RECORD_FORMAT, "fingerprint": task.fingerprint, "index": task.index,
-           "seed": task.seed, "parameters": task.parameters, "status": "ok", "message": "",
-           "controllers": {}}
+    rec = _record_head(task)
     try:
         controllers, reference = nominal_parts(task)
         spec = sample_spec(task.base, task.parameters, task.seed, shape=task.shape, mode=task.mode)[0]
