@@ -16,7 +16,7 @@ from uvms_pin.config import build_controllers, build_plant, build_reference, sim
 from uvms_pin.config import run as run_spec
 from uvms_pin.disturbance import Pulse
 from uvms_pin.physics.hydro import UniformCurrent
-from uvms_pin.errors import CampaignInterrupted, OptionalDependencyError, ParameterError
+from uvms_pin.errors import CampaignError, CampaignInterrupted, OptionalDependencyError, ParameterError
 from uvms_pin.sim.simulate import compare
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "campaigns" / "paper_robustness.toml"
@@ -324,7 +324,10 @@ def test_interrupted_campaign_resumes_with_only_the_missing_samples(small, singl
 
     for i in (1, 4):
         (out / "samples" / f"{i:05d}.json").unlink()
-    (out / "samples" / "00003.json").write_text("{ truncated")  # a damaged file is computed again
+    (out / "samples" / "00003.json").write_text("{ truncated")  # a damaged file is named, never overwritten
+    with pytest.raises(CampaignError, match=r"00003\.json, line 1, column 3: not valid JSON .* delete it"):
+        run_campaign(small, workers=2, out=out, resume=True)
+    (out / "samples" / "00003.json").unlink()                   # deleted as told: computed again
     third = run_campaign(small, workers=2, out=out, resume=True)
     assert third.computed == [1, 3, 4]
     assert read_report(out) == read_report(single.out)

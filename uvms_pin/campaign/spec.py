@@ -19,7 +19,11 @@ from ..errors import ParameterError, ScenarioError
 from .perturb import PLANT_FIELDS, PROFILES, sample_spec
 from .sampling import Choice, Fixed, Normal, dimension_rng, distribution, sample_seed, to_spec
 
-__all__ = ["Campaign", "Sample"]
+__all__ = ["Campaign", "Sample", "identity_of", "RESULT_SETTINGS"]
+
+#: The ``[campaign]`` settings that decide a sample's result (the others, ``name``, ``samples`` and
+#: ``threshold_mm``, only say how many samples there are and how they are reported).
+RESULT_SETTINGS = ("seed", "controllers", "t_from")
 
 #: The sampled dimensions, in a fixed order: (parameter name, table, key, per joint).
 _DIMENSIONS = (
@@ -330,16 +334,24 @@ class Campaign:
         return doc
 
     # -- identity -------------------------------------------------------------------
+    def identity(self) -> dict:
+        """What decides a sample's result, as a document (:func:`identity_of` of :meth:`to_dict`)."""
+        return identity_of(self.to_dict(), self.base_dict)
+
     @functools.cached_property
     def fingerprint(self) -> str:
-        """A hash of everything that decides a sample's result except the sample count.
+        """A hash of exactly what decides a sample's result (:meth:`identity`), and nothing else.
 
-        Sample files carry it, so that ``resume`` never mixes two campaigns.
+        In it: the seed, the sampled tables (every distribution, the
+        disturbance shape and mode), the controllers run, the metric window
+        ``t_from`` and the resolved base scenario (its file and overrides as
+        they resolve, not as written). Not in it, so they may change when a
+        campaign is resumed: the name, the sample count and the reporting
+        settings (``threshold_mm``; progress and output options are not the
+        campaign's). Sample files carry it, so that ``resume`` never mixes two
+        campaigns.
         """
-        doc = self.to_dict()
-        doc["campaign"] = {k: v for k, v in doc["campaign"].items() if k not in ("samples", "name")}
-        doc["scenario"] = {"base": self.base_dict}
-        blob = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+        blob = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     # -- sampling -----------------------------------------------------------------------
@@ -394,6 +406,19 @@ class Campaign:
         dims = ", ".join(p for p, *_ in self.dimensions) or "nothing sampled"
         return (f"Campaign({self.name!r}, samples={self.n_samples}, seed={self.seed}, "
                 f"controllers={list(self.controllers)}, sampling: {dims})")
+
+
+def identity_of(doc: Mapping, base: Mapping) -> dict:
+    """What decides a sample's result, from a campaign document (:meth:`Campaign.to_dict`) and its base run.
+
+    ``{"campaign": {seed, controllers[, t_from]}, <sampled tables>, "scenario": {"base": base}}``: the
+    :data:`RESULT_SETTINGS` of ``[campaign]``, every sampled table as written, and the resolved base
+    scenario (:func:`~uvms_pin.config.spec_to_dict`) in place of its file and overrides.
+    """
+    out = {k: v for k, v in doc.items() if k not in ("campaign", "scenario")}
+    out["campaign"] = {k: v for k, v in doc.get("campaign", {}).items() if k in RESULT_SETTINGS}
+    out["scenario"] = {"base": base}
+    return out
 
 
 def _check_numeric(pname: str, dist) -> None:

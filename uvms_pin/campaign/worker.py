@@ -12,6 +12,7 @@ import json
 import math
 import os
 import platform
+import signal
 import threading
 import time
 import traceback
@@ -33,9 +34,10 @@ RECORD_FORMAT = "uvms_pin.campaign.sample/2"     # 2: joints by name
 
 #: Fault injection, for tests only: a JSON object in this environment variable makes the worker that is
 #: given sample ``i`` die at once with status 137 (``os._exit``, as an out-of-memory kill would leave it)
-#: for ``i`` in ``"exit"``, only the first time for each if ``"once"`` names a folder (a marker file per
-#: sample is made there), and hang (until it is killed) for ``i`` in ``"hang"``:
-#: ``{"exit": [3], "once": "/tmp/markers", "hang": [5, 6]}``. Unset, nothing happens.
+#: for ``i`` in ``"exit"`` (or kill itself with ``SIGKILL`` for ``i`` in ``"kill"``), only the first time
+#: for each if ``"once"`` names a folder (a marker file per sample is made there), and hang (until it is
+#: killed) for ``i`` in ``"hang"``: ``{"exit": [3], "once": "/tmp/markers", "hang": [5, 6]}``. Unset,
+#: nothing happens.
 FAULT_ENV = "UVMS_PIN_CAMPAIGN_FAULT"
 
 @dataclass(frozen=True)
@@ -102,12 +104,14 @@ def _injected_fault(index: int) -> None:
     if index in plan.get("hang", ()):
         while True:
             time.sleep(60)
-    if index in plan.get("exit", ()):
+    if index in plan.get("exit", ()) or index in plan.get("kill", ()):
         if plan.get("once"):
             try:
                 os.close(os.open(Path(plan["once"]) / f"{index:05d}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
             except FileExistsError:
                 return                    # died here once already
+        if index in plan.get("kill", ()):
+            os.kill(os.getpid(), signal.SIGKILL)
         os._exit(137)
 
 
