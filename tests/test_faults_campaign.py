@@ -180,7 +180,8 @@ def reference(small, tmp_path_factory):
 @pytest.mark.slow
 def test_a_dead_worker_costs_only_its_sample(small, reference, tmp_path, monkeypatch):
     # sample 2's worker dies once (os._exit(137)), sample 4's is SIGKILLed once: both retried, nothing else lost
-    monkeypatch.setenv(FAULT_ENV, json.dumps({"exit": [2], "kill": [4], "once": str(tmp_path)}))
+    monkeypatch.setenv(FAULT_ENV, json.dumps({"exit": [2], "kill": [4], "once": [2, 4],
+                                                     "markers": str(tmp_path)}))
     res = run_campaign(small, workers=2, out=tmp_path / "once", chunk=3)
     assert sorted(res.lost) == [2, 4] and "exit status 137" in res.lost[2] and "signal 9, SIGKILL" in res.lost[4]
     assert "running it again (attempt 2 of 3)" in res.lost[4]
@@ -208,6 +209,28 @@ def test_chunks_do_not_change_the_summary(small, reference, tmp_path):
         res = run_campaign(small, workers=2, out=tmp_path / f"chunk{chunk}", chunk=chunk)
         assert read_report(res.out) == read_report(reference.out), chunk
     assert len({r["worker"] for r in res.records}) == 2
+
+
+@pytest.mark.slow
+def test_a_dead_dask_worker_costs_only_its_sample(small, reference, tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    # sample 1 kills every worker that runs it, sample 2 only the first: the nanny restarts each,
+    # the scheduler retries 2 once and gives 1 up (allowed-failures = 1) as a KilledWorker
+    monkeypatch.setenv(FAULT_ENV, json.dumps({"kill": [1, 2], "once": [2], "markers": str(tmp_path)}))
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                          "distributed.scheduler.worker-saturation": 1.0}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                     dashboard_address=None) as cluster:
+        res = run_campaign(small, scheduler=cluster.scheduler_address, out=tmp_path / "dask")
+    assert res.missing == [] and sorted(res.lost) == [1]
+    rec = res.record(1)
+    assert rec["status"] == "error" and rec["lost"] is True
+    assert "on each of its 2 attempts (Dask KilledWorker" in rec["message"]
+    assert json.loads((res.out / "samples" / "00001.json").read_text())["message"] == rec["message"]
+    for i in (0, 2, 3, 4, 5):
+        assert res.record(i)["controllers"] == reference.record(i)["controllers"]
 
 
 def _children(pid: int) -> list:

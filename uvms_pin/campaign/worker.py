@@ -34,10 +34,10 @@ RECORD_FORMAT = "uvms_pin.campaign.sample/2"     # 2: joints by name
 
 #: Fault injection, for tests only: a JSON object in this environment variable makes the worker that is
 #: given sample ``i`` die at once with status 137 (``os._exit``, as an out-of-memory kill would leave it)
-#: for ``i`` in ``"exit"`` (or kill itself with ``SIGKILL`` for ``i`` in ``"kill"``), only the first time
-#: for each if ``"once"`` names a folder (a marker file per sample is made there), and hang (until it is
-#: killed) for ``i`` in ``"hang"``: ``{"exit": [3], "once": "/tmp/markers", "hang": [5, 6]}``. Unset,
-#: nothing happens.
+#: for ``i`` in ``"exit"``, kill itself with ``SIGKILL`` for ``i`` in ``"kill"`` (for ``i`` also in
+#: ``"once"`` only the first time: a marker file per sample is made in the folder ``"markers"``), and hang
+#: until it is killed for ``i`` in ``"hang"``:
+#: ``{"exit": [3], "kill": [4], "once": [4], "markers": "/tmp/m", "hang": [5, 6]}``. Unset, nothing happens.
 FAULT_ENV = "UVMS_PIN_CAMPAIGN_FAULT"
 
 @dataclass(frozen=True)
@@ -105,9 +105,9 @@ def _injected_fault(index: int) -> None:
         while True:
             time.sleep(60)
     if index in plan.get("exit", ()) or index in plan.get("kill", ()):
-        if plan.get("once"):
+        if index in plan.get("once", ()):
             try:
-                os.close(os.open(Path(plan["once"]) / f"{index:05d}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+                os.close(os.open(Path(plan["markers"]) / f"{index:05d}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
             except FileExistsError:
                 return                    # died here once already
         if index in plan.get("kill", ()):
