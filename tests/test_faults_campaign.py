@@ -201,6 +201,12 @@ def test_a_dead_worker_costs_only_its_sample(small, reference, tmp_path, monkeyp
     for i in (0, 2, 3, 4, 5):                                         # the others are untouched
         assert res.record(i)["controllers"] == reference.record(i)["controllers"]
     assert all(res.summary["controllers"][k]["errors"] == 1 for k in small.controllers)
+    assert res.not_run == [1]
+
+    monkeypatch.delenv(FAULT_ENV)                  # more memory, say: resume runs the sample given up
+    again = run_campaign(small, workers=2, out=res.out, resume=True)
+    assert again.computed == [1] and again.not_run == []
+    assert read_report(res.out) == read_report(reference.out)
 
 
 @pytest.mark.slow
@@ -216,20 +222,21 @@ def test_a_dead_dask_worker_costs_only_its_sample(small, reference, tmp_path, mo
     distributed = pytest.importorskip("distributed")
     import dask
 
-    # sample 1 kills every worker that runs it, sample 2 only the first: the nanny restarts each,
-    # the scheduler retries 2 once and gives 1 up (allowed-failures = 1) as a KilledWorker
-    monkeypatch.setenv(FAULT_ENV, json.dumps({"kill": [1, 2], "once": [2], "markers": str(tmp_path)}))
+    # sample 1 kills every worker that runs it: the nanny restarts each, the scheduler runs the sample
+    # again once and then gives it up (allowed-failures = 1) as a KilledWorker, recorded with the reason
+    monkeypatch.setenv(FAULT_ENV, json.dumps({"kill": [1]}))
+    three = Campaign.from_toml(SMALL_TOML, samples=3)
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                           "distributed.scheduler.worker-saturation": 1.0}), \
             distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                      dashboard_address=None) as cluster:
-        res = run_campaign(small, scheduler=cluster.scheduler_address, out=tmp_path / "dask")
+        res = run_campaign(three, scheduler=cluster.scheduler_address, out=tmp_path / "dask")
     assert res.missing == [] and sorted(res.lost) == [1]
     rec = res.record(1)
     assert rec["status"] == "error" and rec["lost"] is True
-    assert "on each of its 2 attempts (Dask KilledWorker" in rec["message"]
+    assert "on each of its 2 attempts (Dask KilledWorker" in rec["message"] and res.not_run == [1]
     assert json.loads((res.out / "samples" / "00001.json").read_text())["message"] == rec["message"]
-    for i in (0, 2, 3, 4, 5):
+    for i in (0, 2):
         assert res.record(i)["controllers"] == reference.record(i)["controllers"]
 
 

@@ -17,10 +17,18 @@ Model uncertainty perturbs the *plant* only: the controllers of every sample
 are those of the base scenario, built once per worker from its nominal model,
 and never see the sampled masses, coefficients or motor constants.
 
-Samples run on this machine's cores (a process pool) or on a Dask
-``distributed`` cluster. Each finished sample is written atomically to
+Samples run on this machine's cores (a process pool, :mod:`~.pool`) or on a
+Dask ``distributed`` cluster. Each finished sample is written atomically to
 ``out/samples/NNNNN.json`` as it completes, so an interrupted campaign keeps
-what it finished and ``resume=True`` computes only the missing samples.
+what it finished and ``resume=True`` computes only the missing samples. Pool
+workers never outlive the process that started them, however it ends
+(Ctrl-C, ``SIGTERM``, ``kill -9``); a worker that dies (an out-of-memory kill,
+a crash) costs only the sample it was running, which is run again (``retries``,
+default 2) and then recorded as an error with the reason, while the rest of
+the campaign completes. Resuming needs only what decides a sample's result
+unchanged (:attr:`Campaign.fingerprint`): the name, the sample count and
+``threshold_mm`` may change; a sample file that is damaged or incomplete stops
+``resume`` with a :class:`~uvms_pin.errors.CampaignError` naming it.
 
 A campaign file (TOML)::
 
@@ -94,10 +102,12 @@ parameters and message; and the samples still missing), ``rmse_boxplot.png``,
 
 The package, by layer: :mod:`~.sampling` (distributions, seeds),
 :mod:`~.spec` (the campaign and its samples), :mod:`~.worker` (one sample),
-:mod:`~.executors` (process pool, Dask), :mod:`~.stats`, :mod:`~.store` (the
-sample files), :mod:`~.report` (text, CSV, JSON, box plots), :mod:`~.run`.
+:mod:`~.pool` (the local process pool), :mod:`~.executors` (in this process,
+the pool, Dask), :mod:`~.stats`, :mod:`~.store` (the sample files),
+:mod:`~.report` (text, CSV, JSON, box plots), :mod:`~.run`.
 """
 
+from .executors import check_scheduler
 from .run import CampaignResult, run_campaign
 from .sampling import Choice, Fixed, Normal, Uniform, distribution, percent
 from .spec import Campaign, Sample
@@ -106,5 +116,5 @@ from .worker import RECORD_FORMAT, run_sample
 __all__ = [
     "Fixed", "Uniform", "Normal", "Choice", "percent", "distribution",
     "Sample", "Campaign", "CampaignResult", "run_campaign", "run_sample",
-    "RECORD_FORMAT",
+    "RECORD_FORMAT", "check_scheduler",
 ]

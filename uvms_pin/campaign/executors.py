@@ -150,5 +150,5 @@ def _killed_message(exc) -> str:
     last = getattr(getattr(exc, "last_worker", None), "address", None)
     tries = f"on each of its {n + 1} attempts" if isinstance(n, int) else "on every attempt"
     return (f"worker died running this sample {tries} (Dask KilledWorker"
-            + (f"; the last on {last}" if last else "") + "); not retried again (delete its sample file "
-            "and rerun with --resume to try it once more, or raise distributed.scheduler.allowed-failures)")
+            + (f"; the last on {last}" if last else "") + "); given up (rerun with --resume to try it again, "
+            "or raise distributed.scheduler.allowed-failures)")

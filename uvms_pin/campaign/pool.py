@@ -212,11 +212,13 @@ def run_pool(tasks, workers: int, on_record, on_lost=None, *, retries: int = DEF
                     n = chunk if chunk is not None else chunk_size(len(queue), len(pool))
                     w.give([queue.popleft() for _ in range(min(int(n), len(queue)))])
             busy = [w for w in pool if w.held]
-            wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
-            for k, w in enumerate(pool):
-                if not w.alive(on_record):
+            if busy:
+                wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
+            alive = [w for w in pool if w.alive(on_record)]
+            for w in pool:
+                if w not in alive:
                     _buried(w, queue, deaths, retries, on_record, on_lost)
-                    pool[k] = _Worker(ctx, template)
+            pool = alive + [_Worker(ctx, template) for _ in range(min(len(pool) - len(alive), len(queue)))]
     except KeyboardInterrupt:
         for w in pool:                     # keep what finished before the interruption
             w.alive(on_record)
@@ -238,8 +240,8 @@ def _buried(w: _Worker, queue, deaths, retries: int, on_record, on_lost) -> None
     deaths[task.index] += 1
     n = deaths[task.index]
     if n > retries:
-        message = (f"worker died ({why}) running this sample, on each of its {n} attempts; not retried again "
-                   "(delete its sample file and rerun with --resume to try it once more)")
+        message = (f"worker died ({why}) running this sample, on each of its {n} attempts; given up "
+                   "(rerun with --resume to try it again)")
         on_record(lost_record(task, message))
     else:
         message = f"worker died ({why}) running this sample; running it again (attempt {n + 1} of {retries + 1})"

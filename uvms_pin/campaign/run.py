@@ -58,6 +58,14 @@ class CampaignResult:
     out: Path | None = None
     lost: dict = field(default_factory=dict)
 
+    @property
+    def not_run(self) -> list:
+        """Indices recorded as errors because their worker died on every attempt (``record["lost"]``).
+
+        With :attr:`missing`, the samples that could not be run; ``resume`` runs both again.
+        """
+        return [r["index"] for r in self.records if r.get("lost")]
+
     def table(self) -> str:
         """The plain-text summary (the content of ``summary.txt``)."""
         return summary_text(self.summary)

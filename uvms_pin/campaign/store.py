@@ -35,8 +35,9 @@ def prepare_out(campaign: Campaign, out: Path, resume: bool) -> dict:
     -------
     dict index -> record
         The records of this campaign found in ``out/samples`` (empty without
-        ``resume``); records of samples beyond ``campaign.n_samples`` are left
-        out (and kept on disk).
+        ``resume``); records of samples beyond ``campaign.n_samples``, and of
+        samples whose worker died on every attempt (``"lost"``: they run
+        again), are left out (and kept on disk until replaced).
 
     Raises
     ------
@@ -65,7 +66,7 @@ def prepare_out(campaign: Campaign, out: Path, resume: bool) -> dict:
         if rec["fingerprint"] != campaign.fingerprint:    # the same campaign under an earlier fingerprint
             rec["fingerprint"] = campaign.fingerprint
             write_record(out, rec)
-        if rec["index"] < campaign.n_samples:
+        if rec["index"] < campaign.n_samples and not rec.get("lost"):   # a lost sample is run again
             records[rec["index"]] = rec
     return records
 

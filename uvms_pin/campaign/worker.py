@@ -125,7 +125,8 @@ def lost_record(task: Task, message: str) -> dict:
     """The record of a sample that could not be run (its worker died on every attempt): status ``"error"``.
 
     ``"lost": True`` marks it; the summary counts it as an error of every
-    controller, and ``failures.json`` lists it with ``message``.
+    controller, ``failures.json`` lists it with ``message``, and ``resume``
+    runs it again (it has no result: it is not a finding of the campaign).
     """
     rec = _record_head(task)
     rec.update(status="error", message=message, lost=True, wall_time=0.0, worker="")
