@@ -159,3 +159,9 @@ class InsufficientMemoryError(ParameterError, MemoryError):
         super().__init__(message)
         self.needed = int(needed)
         self.available = int(available)
+
+
+class CampaignError(ParameterError):
+    """A campaign cannot run as asked: a damaged or incomplete sample file in its output folder, samples
+    of another campaign there, or a malformed scheduler address. The message names the file (and line)
+    or the field at fault, and the fix."""
