@@ -25,7 +25,7 @@ from .control import (BoundController, CascadeGains, FullNominal, LinearSurface,
                       RigidNominal, StationGains, StationKeeping, UVMSController)
 from .disturbance import (BandLimitedNoise, HalfSine, Pulse, Sinusoid, Step, Sum, Zero,
                           disturbance_from_dict, paper_disturbance)
-from .errors import (GeometryError, InsufficientMemoryError, ModelError, ModelFileNotFoundError,
+from .errors import (CampaignError, GeometryError, InsufficientMemoryError, ModelError, ModelFileNotFoundError,
                      OptionalDependencyError, OutputFolderError, ParameterError, ResultsFileError,
                      SimulationDiverged, SimulationInterrupted, StateError, StepSizeError, UvmsError)
 from .physics.hydro import (CurrentField, DepthProfileCurrent, FunctionCurrent, HydroCoefficients, HydroModel,
@@ -86,6 +86,6 @@ __all__ = [
     # errors
     "UvmsError", "ModelError", "ModelFileNotFoundError", "GeometryError", "ParameterError",
     "StepSizeError", "StateError", "SimulationDiverged", "SimulationInterrupted",
-    "OptionalDependencyError", "ResultsFileError", "OutputFolderError", "InsufficientMemoryError",
+    "OptionalDependencyError", "CampaignError", "ResultsFileError", "OutputFolderError", "InsufficientMemoryError",
     "__version__",
 ]

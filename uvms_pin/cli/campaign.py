@@ -38,6 +38,9 @@ def add_parser(sub) -> None:
     p.add_argument("--set", dest="set", action="append", default=[], metavar="KEY=VALUE",
                    help="change one entry of the campaign (scenario.<key> for the base scenario); repeatable")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="number of samples")
+    p.add_argument("--retries", type=int, default=2, metavar="N",
+                   help="times a sample whose worker died (e.g. out of memory) is run again before it is reported "
+                        "as failed (default 2)")
     p.set_defaults(func=command)
 
 
@@ -49,10 +52,14 @@ def _line(rec: dict) -> str:
 
 def command(args) -> int:
     """Run the campaign of ``args.file``; the exit status (see the module docstring)."""
-    from ..campaign import Campaign, run_campaign
+    from ..campaign import Campaign, check_scheduler, run_campaign
     from ..campaign.executors import default_workers
-    from ..errors import CampaignInterrupted
+    from ..errors import CampaignInterrupted, ParameterError
 
+    if args.retries < 0:
+        raise ParameterError(f"--retries must be 0 or more, got {args.retries}")
+    if args.scheduler:
+        check_scheduler(args.scheduler)
     campaign = Campaign.from_toml(args.file, set=args.set, samples=args.samples)
     out = Path(args.out) if args.out else Path.cwd() / f"{Path(args.file).stem}-campaign"
     err = sys.stderr
@@ -71,7 +78,7 @@ def command(args) -> int:
 
     try:
         result = run_campaign(campaign, workers=args.workers, scheduler=args.scheduler, out=out,
-                              resume=args.resume, progress=progress)
+                              resume=args.resume, progress=progress, retries=args.retries)
     except CampaignInterrupted as exc:         # Ctrl-C, SIGTERM or SIGHUP (the handlers of uvms_pin.cli.main)
         say(str(exc) if INTERRUPTS.name == "SIGINT" else f"{exc} (by {INTERRUPTS.name})")
         return INTERRUPTS.exit_status
@@ -83,5 +90,9 @@ def command(args) -> int:
               file=err)
     if result.missing:
         say(f"{len(result.missing)} samples could not be run ({result.missing[:10]}); rerun with --resume")
+        return EXIT_MISSING
+    if result.not_run:
+        say(f"{len(result.not_run)} samples were given up after their worker died on every attempt "
+            f"({result.not_run[:10]}; reasons in failures.json); rerun with --resume to try them again")
         return EXIT_MISSING
     return EXIT_OK
