@@ -16,22 +16,9 @@ import numpy as np
 from numba import njit
 
 from ..physics.thrusters import poly_command
+from ..plant.kernels import quat_to_matrix
 
 __all__ = ["log3", "pose_error_into", "station_law", "pack_station"]
-
-
-@njit(cache=True)
-def _quat_matrix(x, y, z, w, R):
-    """Rotation matrix of a unit quaternion ``(x, y, z, w)`` (Hamilton, Pinocchio's order)."""
-    R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    R[0, 1] = 2.0 * (x * y - z * w)
-    R[0, 2] = 2.0 * (x * z + y * w)
-    R[1, 0] = 2.0 * (x * y + z * w)
-    R[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    R[1, 2] = 2.0 * (y * z - x * w)
-    R[2, 0] = 2.0 * (x * z - y * w)
-    R[2, 1] = 2.0 * (y * z + x * w)
-    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
 @njit(cache=True)
@@ -82,8 +69,8 @@ def pose_error_into(q_b, q_bd, e):
     """``e = [R^T (p_d - p); log3(R^T R_d)]`` (6,) of free-flyer configurations ``(p, x y z w)`` (7,)."""
     R = np.empty((3, 3))
     Rd = np.empty((3, 3))
-    _quat_matrix(q_b[3], q_b[4], q_b[5], q_b[6], R)
-    _quat_matrix(q_bd[3], q_bd[4], q_bd[5], q_bd[6], Rd)
+    quat_to_matrix(q_b[3], q_b[4], q_b[5], q_b[6], R)
+    quat_to_matrix(q_bd[3], q_bd[4], q_bd[5], q_bd[6], Rd)
     for i in range(3):
         e[i] = (R[0, i] * (q_bd[0] - q_b[0]) + R[1, i] * (q_bd[1] - q_b[1]) + R[2, i] * (q_bd[2] - q_b[2]))
     Rr = np.empty((3, 3))

@@ -124,7 +124,7 @@ def _ic_offsets(n, nu):
 
 
 @njit(cache=True)
-def _quat_rot(x, y, z, w, R):
+def quat_to_matrix(x, y, z, w, R):
     """Rotation matrix of a unit quaternion (x, y, z, w) (Pinocchio's order)."""
     R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
     R[0, 1] = 2.0 * (x * y - z * w)
@@ -195,7 +195,7 @@ def kinematics(q, v, kind, parent, idx_q, idx_v, axis, R0, p0):
         iq = idx_q[k]
         iv = idx_v[k]
         if kind[k] == 3:
-            _quat_rot(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6], Rj)
+            quat_to_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6], Rj)
             for i in range(3):
                 for j in range(3):
                     Rrel[i, j] = R0[k, i, 0] * Rj[0, j] + R0[k, i, 1] * Rj[1, j] + R0[k, i, 2] * Rj[2, j]
@@ -779,6 +779,16 @@ def run_views(IC2, W):
 
 
 @njit(cache=True)
+def stage_buffers(W, nx, ndx, n):
+    """The step's parts at the head of a run's buffer: ``(x, stage state, offset of k1..k4, bounds, Delta,
+    increment)``."""
+    o_k = 2 * nx
+    o_b = o_k + 4 * ndx
+    return (W[0:nx], W[nx:2 * nx], o_k, W[o_b:o_b + nx], W[o_b + nx:o_b + nx + n],
+            W[o_b + nx + n:o_b + nx + n + ndx])
+
+
+@njit(cache=True)
 def _stage_delta(d, D, H, row, k):
     n = d.shape[0]
     if D.shape[0] > 0 and H.shape[0] > 0:
@@ -809,51 +819,12 @@ def _accept(x0, xs, bnd, X, row):
 
 
 @njit(cache=True)
-def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
-    """Stage ``s`` (0..3) of the RK4 step ``k`` of a plant whose configuration is a vector space.
-
-    The derivative at the stage state is ``k_s``; the next stage state ``x + c dt k_s`` is
-    written for the caller's Pinocchio calls, and after stage 3 the new state
-    ``x + dt/6 (k1 + 2 (k2 + k3) + k4)`` replaces ``x`` and is stored as row ``k + 1`` of ``X``
-    (the arithmetic of :func:`uvms_pin.sim.integrators.rk4_step`, bit for bit). Returns a status
-    (0: ok; the codes of :func:`xdot`; :data:`STATUS_OUT_OF_BOUNDS` + entry).
-    """
-    F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
-    n = IC2[6]
-    x0 = W[0:nx]
-    xs = W[nx:2 * nx]
-    o_k = 2 * nx
-    bnd = W[o_k + 4 * nx:o_k + 5 * nx]
-    d = W[o_k + 5 * nx:o_k + 5 * nx + n]
-    _stage_delta(d, D, H, 2 * k + (s + 1) // 2, k)
-    out, status = xdot(xs, u, Mu, nle, d, F, IC2, uc)
-    if status:
-        return status
-    o = o_k + s * nx
-    for i in range(nx):
-        W[o + i] = out[i]
-    if s < 3:
-        c = 0.5 * dt if s < 2 else dt
-        for i in range(nx):
-            xs[i] = x0[i] + c * out[i]
-        return STATUS_OK
-    c = dt / 6.0
-    for i in range(nx):
-        xs[i] = x0[i] + c * (W[o_k + i] + 2.0 * (W[o_k + nx + i] + W[o_k + 2 * nx + i]) + W[o_k + 3 * nx + i])
-    return _accept(x0, xs, bnd, X, k + 1)
-
-
-@njit(cache=True)
 def euler_stage(k, dt, u, Mu, nle, IC2, W):
     """The semi-implicit Euler step ``k`` (the arithmetic of
     :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``."""
     F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
     n = IC2[6]
-    x0 = W[0:nx]
-    xs = W[nx:2 * nx]
-    o_k = 2 * nx
-    bnd = W[o_k + 4 * nx:o_k + 5 * nx]
-    d = W[o_k + 5 * nx:o_k + 5 * nx + n]
+    x0, xs, o_k, bnd, d, inc = stage_buffers(W, nx, ndx, n)
     _stage_delta(d, D, H, 2 * k, k)
     out, status = xdot(x0, u, Mu, nle, d, F, IC2, uc)
     if status:
@@ -916,7 +887,7 @@ def _ff_integrate(q, dq, iq, iv, out):
     p2 = a_v * v2 + a_w * wv * w2 + a_x * (w0 * v1 - w1 * v0)
     x, y, z, w = q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6]
     R = np.empty((3, 3))
-    _quat_rot(x, y, z, w, R)
+    quat_to_matrix(x, y, z, w, R)
     for i in range(3):
         out[iq + i] = q[iq + i] + R[i, 0] * p0 + R[i, 1] * p1 + R[i, 2] * p2
     bx, by, bz, bw = sh * w0, sh * w1, sh * w2, ch          # q0 (x) q_exp (Hamilton product)
@@ -929,7 +900,7 @@ def _ff_integrate(q, dq, iq, iv, out):
 
 
 @njit(cache=True)
-def _dexp_inv_into(k, inc, i):
+def dexp_inv_into(k, inc, i):
     """``k[i:i+6] <- k + 1/2 ad_inc k + 1/12 ad_inc^2 k`` (body twists ``[linear; angular]``, docs/model.md §8)."""
     a = np.empty(6)
     b = np.empty(6)
@@ -958,22 +929,22 @@ def _step_state(x0, inc, IC, xs):
 
 
 @njit(cache=True)
-def rk4_stage_manifold(s, k, dt, u, Mu, nle, IC2, W, veh_in):
-    """Stage ``s`` (0..3) of the RK4 step ``k`` on the configuration manifold: RKMK4 on the free flyers
-    (their stage twists corrected by ``dexp^-1`` of the stage increment, docs/model.md §8), plain tangent
-    RK4 elsewhere; the arithmetic of :func:`uvms_pin.sim.integrators.rk4_step` with its integration done
-    by :func:`integrate_config`. A vehicle's actuation (``veh_in``: its kernel input of the held command;
-    ``B`` and the time constants in the run's buffer) as :func:`xdot_vehicle`. Returns a status as
-    :func:`rk4_stage`.
+def rk4_stage(s, k, dt, u, Mu, nle, IC2, W, veh_in):
+    """Stage ``s`` (0..3) of the RK4 step ``k``: the derivative ``k_s`` at the stage state, then the next
+    stage state ``x (+) c dt k_s`` for the caller's Pinocchio calls; after stage 3 the new state
+    ``x (+) dt/6 (k1 + 2 (k2 + k3) + k4)`` replaces ``x`` and is stored as row ``k + 1`` of ``X``.
+
+    The arithmetic of :func:`uvms_pin.sim.integrators.rk4_step`, with ``(+)`` done by
+    :func:`integrate_config`: on revolute and prismatic joints plain addition, so the step is
+    ``rk4_step``'s bit for bit; RKMK4 on the free flyers (their stage twists corrected by ``dexp^-1`` of
+    the stage increment, docs/model.md §8). A vehicle's actuation (``veh_in``: its kernel input of the
+    held command, empty without one; ``B`` and the time constants in the run's buffer) as
+    :func:`xdot_vehicle`. Returns a status (0: ok; the codes of :func:`xdot`;
+    :data:`STATUS_OUT_OF_BOUNDS` + entry).
     """
     F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
     n = IC2[6]
-    x0 = W[0:nx]
-    xs = W[nx:2 * nx]
-    o_k = 2 * nx
-    bnd = W[o_k + 4 * ndx:o_k + 4 * ndx + nx]
-    d = W[o_k + 4 * ndx + nx:o_k + 4 * ndx + nx + n]
-    inc = W[o_k + 4 * ndx + nx + n:o_k + 4 * ndx + nx + n + ndx]
+    x0, xs, o_k, bnd, d, inc = stage_buffers(W, nx, ndx, n)
     _stage_delta(d, D, H, 2 * k + (s + 1) // 2, k)
     if Bv.shape[1] > 0:
         out, status = xdot_vehicle(xs, u, veh_in, Mu, nle, d, F, IC2, uc, Bv, tau, i_zv)
@@ -983,7 +954,7 @@ def rk4_stage_manifold(s, k, dt, u, Mu, nle, IC2, W, veh_in):
         return status
     if s > 0:
         for i in lie:
-            _dexp_inv_into(out, inc, i)
+            dexp_inv_into(out, inc, i)
     o = o_k + s * ndx
     for i in range(ndx):
         W[o + i] = out[i]

@@ -136,14 +136,15 @@ class CompiledStepper:
         self._IC2, self.W, self.X, self.x, self.xs = buf.IC2, buf.W, buf.X, buf.x, buf.xs
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._q, self._v = self.x[:nq], self.x[nq:nq + nv]
+        self._none = np.zeros(0)
         self.step = self._rk4 if integrator == "rk4" else self._euler
 
     def _rk4(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
         crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage
-        m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
+        m, d, qs, vs, IC2, W, none = self._model, self._pd, self._qs, self._vs, self._IC2, self.W, self._none
         for s in range(4):
-            st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+            st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, none)
             if st:
                 return st
         return 0
@@ -180,7 +181,7 @@ class ManifoldStepper:
 
     def step(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
-        crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage_manifold
+        crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage
         m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
         if self._veh is None:
             ua, vin = u, self._none

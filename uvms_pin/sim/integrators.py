@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..plant.kernels import dexp_inv_into
+
 __all__ = ["rk4_step", "semi_implicit_euler_step", "rk4_trusted", "semi_implicit_euler_trusted", "dexp_inv_body",
            "STEPPERS", "TRUSTED_STEPPERS"]
 
@@ -109,29 +111,11 @@ def rk4_trusted(system, t: float, x: np.ndarray, u: np.ndarray, dt: float, delta
 
 
 @njit(cache=True)
-def _ad_into(a, b, out):
-    """``ad_a b = [a_w x b_l + a_l x b_w ; a_w x b_w]`` for twists ``[linear; angular]``."""
-    l0, l1, l2, w0, w1, w2 = a[0], a[1], a[2], a[3], a[4], a[5]
-    b0, b1, b2, c0, c1, c2 = b[0], b[1], b[2], b[3], b[4], b[5]
-    out[0] = (w1 * b2 - w2 * b1) + (l1 * c2 - l2 * c1)
-    out[1] = (w2 * b0 - w0 * b2) + (l2 * c0 - l0 * c2)
-    out[2] = (w0 * b1 - w1 * b0) + (l0 * c1 - l1 * c0)
-    out[3] = w1 * c2 - w2 * c1
-    out[4] = w2 * c0 - w0 * c2
-    out[5] = w0 * c1 - w1 * c0
-
-
-@njit(cache=True)
 def dexp_inv_body(xi: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``w + 1/2 ad_xi w + 1/12 ad_xi^2 w`` for twists (6,) ``[linear; angular]`` (the body-twist ``dexp^-1``
     truncated after the terms that order 4 needs); ``ad_xi w = [w_xi x w_l + nu_xi x w_a ; w_xi x w_a]``."""
-    a1 = np.empty(6)
-    a2 = np.empty(6)
-    _ad_into(xi, w, a1)
-    _ad_into(xi, a1, a2)
-    out = np.empty(6)
-    for i in range(6):
-        out[i] = w[i] + 0.5 * a1[i] + a2[i] / 12.0
+    out = w.copy()
+    dexp_inv_into(out, xi, 0)
     return out
 
 
@@ -140,7 +124,7 @@ def _corrected(k, inc, lie_v):
     """``k`` with the twist of every free flyer (velocity index in ``lie_v``) corrected by ``dexp^-1_inc``."""
     out = k.copy()
     for i in lie_v:
-        out[i:i + 6] = dexp_inv_body(inc[i:i + 6], k[i:i + 6])
+        dexp_inv_into(out, inc, i)
     return out
 
 
