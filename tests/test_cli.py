@@ -442,18 +442,18 @@ def test_campaign_arguments_reach_the_campaign(monkeypatch, capsys):
         seen.update(file=path, set=set, samples=samples)
         return types.SimpleNamespace(n_samples=5, name="c")
 
-    def run_campaign(c, *, workers, scheduler, out, resume, progress):
-        seen.update(workers=workers, scheduler=scheduler, out=out, resume=resume)
-        return types.SimpleNamespace(table=lambda: "TABLE\n", computed=[0, 1, 2, 4], missing=[3])
+    def run_campaign(c, *, workers, scheduler, out, resume, progress, retries):
+        seen.update(workers=workers, scheduler=scheduler, out=out, resume=resume, retries=retries)
+        return types.SimpleNamespace(table=lambda: "TABLE\n", computed=[0, 1, 2, 4], missing=[3], not_run=[])
 
     monkeypatch.setattr(campaign.Campaign, "from_toml", staticmethod(from_toml))
     monkeypatch.setattr(campaign, "run_campaign", run_campaign)
     code = cli.main(["campaign", "c.toml", "--workers", "3", "--scheduler", "tcp://h:8786", "--out", "o",
                      "--resume", "--quiet", "--set", "campaign.samples=4", "--set", "scenario.simulation.dt=5e-4",
-                     "--samples", "5"])
+                     "--samples", "5", "--retries", "4"])
     assert code == 1                                     # a sample is missing: rerun with --resume
     assert seen == {"file": "c.toml", "workers": 3, "scheduler": "tcp://h:8786", "out": Path("o"), "resume": True,
-                    "set": ["campaign.samples=4", "scenario.simulation.dt=5e-4"], "samples": 5}
+                    "set": ["campaign.samples=4", "scenario.simulation.dt=5e-4"], "samples": 5, "retries": 4}
     captured = capsys.readouterr()
     assert captured.out == "TABLE\n"
     assert captured.err == "uvms-pin: 1 samples could not be run ([3]); rerun with --resume\n"   # --quiet
