@@ -387,3 +387,19 @@ def test_position_ik_newton_solves_on_the_manifold(continuous_arm):
     assert err <= 1e-12 and q.shape == (4,)
     np.testing.assert_allclose(ik.tip(q), target, rtol=0, atol=1e-12)
     assert abs(np.hypot(q[0], q[1]) - 1.0) < 1e-12               # still a unit (cos, sin) pair
+
+
+def test_batched_rates_equal_the_per_sample_rates_bit_for_bit():
+    """``PositionIK.rates_many`` (Pinocchio per sample, the solves batched) gives exactly ``rates``."""
+    import uvms_pin as up
+    from uvms_pin.reference import JointReference
+    ref = JointReference.from_helix(up.load_arm())
+    ts = np.linspace(0.0, 10.0, 301)
+    Q = ref.positions(ts)
+    Vp, Ap = ref.path.velocity(ts), ref.path.acceleration(ts)
+    V, A = ref.ik.rates_many(Q, Vp, Ap)
+    for k in range(0, 301, 7):
+        v, a = ref.ik.rates(Q[k], Vp[k], Ap[k])
+        np.testing.assert_array_equal(V[k], v)
+        np.testing.assert_array_equal(A[k], a)
+    assert np.max(np.abs(A)) > 0.01

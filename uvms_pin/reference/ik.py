@@ -185,6 +185,31 @@ class PositionIK:
         k4 = f(t + h, pin.integrate(m, q, h * k3))
         return pin.integrate(m, q, h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
 
+    def rates_many(self, Q, Pdot, Pddot):
+        """:meth:`rates` at many samples: ``(V (N, nv), A (N, nv))`` for ``Q (N, nq)``, ``Pdot, Pddot (N, 3)``.
+
+        With ``nv == 3`` the Pinocchio calls run per sample and the linear solves once for all of them
+        (the same LAPACK solve per sample, so the same numbers); otherwise :meth:`rates` per sample.
+        """
+        N = Q.shape[0]
+        V = np.empty((N, self.nv))
+        A = np.empty((N, self.nv))
+        if self.nv != 3:
+            for k in range(N):
+                V[k], A[k] = self.rates(Q[k], Pdot[k], Pddot[k])
+            return V, A
+        m, d, fid, zero = self.model, self.data, self.frame_id, np.zeros(self.nv)
+        J = np.empty((N, 3, 3))
+        for k in range(N):
+            J[k] = pin.computeFrameJacobian(m, d, Q[k], fid, _LWA)[:3]
+        V[:] = np.linalg.solve(J, Pdot[:, :, None])[:, :, 0]                               # (4a)
+        bias = np.empty((N, 3))
+        for k in range(N):
+            pin.forwardKinematics(m, d, Q[k], V[k], zero)
+            bias[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
+        A[:] = np.linalg.solve(J, (Pddot - bias)[:, :, None])[:, :, 0]                     # (4b)
+        return V, A
+
     def rates(self, q, pdot, pddot):
         """(4a-b): ``v_d = J^-1 p_d'``, ``a_d = J^-1 (p_d'' - J' v_d)`` (nv,) each.
 

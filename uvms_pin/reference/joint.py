@@ -325,10 +325,7 @@ class JointReference:
         Q = self.positions(ts)
         Vp = self.path.velocity(ts)
         Ap = self.path.acceleration(ts)
-        V = np.empty((ts.shape[0], self.n))
-        A = np.empty_like(V)
-        for k in range(ts.shape[0]):
-            V[k], A[k] = self.ik.rates(Q[k], Vp[k], Ap[k])
+        V, A = self.ik.rates_many(Q, np.asarray(Vp, float), np.asarray(Ap, float))
         if len(cache) >= 4:                                    # keep the few grids in use
             cache.pop(next(iter(cache)))
         cache[key] = (ts.copy(), Q.copy(), V.copy(), A.copy())
