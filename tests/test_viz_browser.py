@@ -67,6 +67,7 @@ def check_two_frames(img0: np.ndarray, img1: np.ndarray) -> dict:
     return counts
 
 
+@pytest.mark.slow
 def test_exported_html_plays_offline(tmp_path, browser, arm, runs):
     replay = viz.Replay(runs, arm, fps=30, events={"200 N disturbance": DISTURBANCE_T})
     path = viz.export_html(tmp_path / "comparison.html", replay)
@@ -107,6 +108,7 @@ def test_exported_html_opens_at_the_frame_of_its_fragment(tmp_path, browser, arm
     assert browser.evaluate("uvmsReplay.playing()") is False
 
 
+@pytest.mark.slow
 def test_live_viewer_on_loopback(tmp_path, browser, arm, runs):
     with viz.MeshcatViewer(open_browser=False, quiet=True) as viewer:
         assert viewer.url.startswith("http://127.0.0.1:")
