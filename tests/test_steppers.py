@@ -106,3 +106,39 @@ def test_buoyancy_forces_are_the_gravity_of_the_displaced_water(rexrov):
             np.testing.assert_allclose(plant.buoyancy_forces(q), want, rtol=0, atol=1e-12 * np.max(np.abs(want)))
     dry = rexrov[1].replace(hydro=HydroParams.dry())
     assert np.all(dry.buoyancy_forces(pin.neutral(rexrov[0].model)) == 0.0)
+
+
+def test_compiled_stages_in_a_steady_current_equal_rk4_step():
+    """A uniform steady current reaches the kernel through the run's buffer: a 60-step NN-NFTSM run of the
+    paper arm in a 0.3 m/s cross current equals a loop of ``rk4_step`` bit for bit."""
+    from uvms_pin.paper import paper_plant, paper_reference
+    from uvms_pin.physics.hydro import HydroParams, UniformCurrent
+    base = paper_plant()
+    plant = base.replace(hydro=HydroParams(current=UniformCurrent((0.0, 0.3, 0.0))))
+    assert plant.compiled_dynamics
+    ref = paper_reference(plant.arm.copy())
+    res = up.simulate(plant, up.NFTSMController(), ref, duration=0.06)
+    x = np.concatenate([res.q[0], res.v[0], res.z[0]])
+    for k in range(len(res.t) - 1):
+        x = rk4_step(plant, res.t[k], x, res.u[k], 1e-3)
+        np.testing.assert_array_equal(x, np.concatenate([res.q[k + 1], res.v[k + 1], res.z[k + 1]]))
+    still = up.simulate(base, up.NFTSMController(), ref, duration=0.06)
+    assert np.max(np.abs(still.v[-1] - res.v[-1])) > 1e-6          # the current did act
+
+
+def test_a_held_vehicle_wrench_reaches_the_compiled_stages(rexrov):
+    """A VehicleWrench (held over each step) on the floating UVMS: the compiled RKMK4 run equals a loop of
+    ``rk4_step`` given that held value as ``delta``, to 1e-12."""
+    robot, plant = rexrov
+    helix = up.Helix(center=(2.4, 0.0, -0.1), radius=0.4, omega=1.0, rise_rate=0.04, duration=0.04)
+    ref = UVMSReference.from_world_helix(robot, helix, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    ctrl = UVMSController(vehicle=StationKeeping(), arm=up.NFTSMController())
+    push = up.VehicleWrench(force=(200.0, 0.0, 0.0), start=0.01, duration=0.02)
+    res = up.simulate(plant, ctrl, ref, disturbance=push)
+    held = push.sized(plant.layout.nv).sample_many(res.t)
+    assert np.any(held[15] != 0.0) and np.all(held[5] == 0.0)
+    x = np.concatenate([res.q[0], res.v[0], res.z[0]])
+    for k in range(len(res.t) - 1):
+        x = rk4_step(plant, res.t[k], x, res.u[k], 1e-3, held[k])
+        got = np.concatenate([res.q[k + 1], res.v[k + 1], res.z[k + 1]])
+        np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12)

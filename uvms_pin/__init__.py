@@ -23,7 +23,7 @@ from .sim import results
 from .control import (BoundController, CascadeGains, FullNominal, LinearSurface, Measurement, MotorConstants,
                       NFTSMController, NFTSMSurface, NNController, NoNominal, PDController, PDGains, RBFGrid,
                       RigidNominal, StationGains, StationKeeping, UVMSController)
-from .disturbance import (BandLimitedNoise, HalfSine, Pulse, Sinusoid, Step, Sum, Zero,
+from .disturbance import (BandLimitedNoise, HalfSine, Pulse, Sinusoid, Step, Sum, VehicleWrench, Zero,
                           disturbance_from_dict, paper_disturbance)
 from .errors import (CampaignError, GeometryError, InsufficientMemoryError, ModelError, ModelFileNotFoundError,
                      OptionalDependencyError, OutputFolderError, ParameterError, ResultsFileError,
@@ -79,7 +79,7 @@ __all__ = [
     # control
     "PDController", "NNController", "NFTSMController", "NoNominal", "RigidNominal", "FullNominal",
     "RBFLayer", "Helix", "JointReference",
-    "Pulse", "Step", "HalfSine", "Sinusoid", "BandLimitedNoise", "Zero", "Sum", "paper_disturbance",
+    "Pulse", "VehicleWrench", "Step", "HalfSine", "Sinusoid", "BandLimitedNoise", "Zero", "Sum", "paper_disturbance",
     "disturbance_from_dict",
     # runs
     "simulate", "compare", "DivergenceBounds", "Results", "Scenario", "metrics", "results",
