@@ -69,6 +69,29 @@ def update_readme(section: str, table: str, figure: Path | None = None) -> None:
     print(f"README.md: {section} updated")
 
 
+def _start_page(path, runs, arm, events):
+    """Export the HTML page in a forked process while the figures are drawn (None where fork is not
+    available); the process exits 0 once the page is written, else the caller writes it itself."""
+    import multiprocessing
+    import threading
+
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
+        return None
+
+    def export():
+        from uvms_pin import viz
+
+        try:
+            viz.export_html(path, runs, arm=arm, helix=runs[0].p_d, events=events)
+        except Exception:                # the parent writes it again and reports the error
+            os._exit(1)
+        os._exit(0)
+
+    job = multiprocessing.get_context("fork").Process(target=export, daemon=True)
+    job.start()
+    return job
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("out/track_helix"), help="output folder")
@@ -125,6 +148,9 @@ def main(argv=None) -> int:
         if args.update_readme:
             update_readme("ablation", abl_table)
 
+    runs = list(results.values())
+    page = out.path / "comparison.html"
+    page_job = _start_page(page, runs, plant.arm, events) if not args.no_figures else None
     if not args.no_figures:
         from uvms_pin.plotting import paper_figures
 
@@ -135,10 +161,10 @@ def main(argv=None) -> int:
 
     from uvms_pin import viz
 
-    runs = list(results.values())
     try:
-        html = viz.export_html(out.path / "comparison.html", runs, arm=plant.arm, helix=runs[0].p_d, events=events)
-        print(f"self-contained animation (open in a browser): {out.target / html.name}")
+        if page_job is None or page_job.join() or page_job.exitcode != 0:   # not forked, or the fork failed
+            viz.export_html(page, runs, arm=plant.arm, helix=runs[0].p_d, events=events)
+        print(f"self-contained animation (open in a browser): {out.target / page.name}")
         if args.meshcat:
             viz.play_comparison(runs, arm=plant.arm, helix=runs[0].p_d, events=events, speed=args.speed)
     except up.OptionalDependencyError as exc:
