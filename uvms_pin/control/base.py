@@ -31,10 +31,10 @@ from dataclasses import dataclass
 from typing import Any, Dict, NamedTuple, Protocol, Tuple, runtime_checkable
 
 import numpy as np
-from numba import njit
 import pinocchio as pin
 
 from ..errors import ParameterError, StateError
+from .kernels import all_finite_values
 
 __all__ = ["Controller", "BoundController", "ControllerBase", "Measurement", "all_finite", "JointGeometry", "PDState",
            "NNState", "NO_ERROR", "check_measurement", "check_reference", "check_period", "check_size",
@@ -243,18 +243,10 @@ def check_reference(ref, nq: int, nv: int | None = None):
     return q_d, v_d, a_d
 
 
-@njit(cache=True)
-def _finite_1d(a):
-    for i in range(a.shape[0]):
-        if not math.isfinite(a[i]):
-            return False
-    return True
-
-
 def all_finite(u) -> bool:
     """True if every entry of a command (n,) is finite (one compiled loop for float arrays)."""
     if type(u) is np.ndarray and u.dtype == np.float64 and u.ndim == 1:
-        return _finite_1d(u)
+        return all_finite_values(u)
     return bool(np.all(np.isfinite(np.asarray(u, dtype=float))))
 
 

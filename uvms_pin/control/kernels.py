@@ -22,7 +22,7 @@ from .rbf import gaussian_rbf
 from .surfaces import linear_terms, nftsm_terms
 
 __all__ = ["SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "STATUS_NAMES", "P_ROWS", "cascade_law",
-           "frobenius_norms", "pack_params", "zoh_weight_factors"]
+           "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values"]
 
 #: Signals an RBF input can be built from, each (n,), in the order of the kernel's stack
 #: (``q`` and ``q_d`` in tangent coordinates ``difference(neutral, q)``; ``I`` is the motor current ``z``).
@@ -72,7 +72,8 @@ def zoh_weight_factors(k1, k2, T):
 
 
 @numba.njit(cache=True)
-def _all_finite(a):
+def all_finite_values(a):
+    """True if every entry of ``a`` (any shape) is finite (compiled; shared with the controllers' checks)."""
     for v in a.flat:
         if not math.isfinite(v):
             return False
@@ -147,13 +148,13 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
         (the outputs are then not written).
     """
     n = q_d.shape[0]
-    if not (_all_finite(q) and _all_finite(v) and _all_finite(z) and _all_finite(e_in)):
+    if not (all_finite_values(q) and all_finite_values(v) and all_finite_values(z) and all_finite_values(e_in)):
         return 1
-    if not (_all_finite(q_d) and _all_finite(v_d) and _all_finite(a_d)):
+    if not (all_finite_values(q_d) and all_finite_values(v_d) and all_finite_values(a_d)):
         return 2
-    if not (_all_finite(M) and _all_finite(C) and _all_finite(g)):
+    if not (all_finite_values(M) and all_finite_values(C) and all_finite_values(g)):
         return 3
-    if not (_all_finite(W1) and _all_finite(W2)):
+    if not (all_finite_values(W1) and all_finite_values(W2)):
         return 4
     p1 = int(params[_H_P1])
     m1 = int(params[_H_M1])
@@ -224,6 +225,6 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
                 W1n[k, i] = decay * W1[k, i] + gain * (h1[k] * s[i])
             for k in range(p2):
                 W2n[k, i] = decay * W2[k, i] + gain * (h2[k] * eta[i])
-    if not (_all_finite(u) and _all_finite(W1n) and _all_finite(W2n)):
+    if not (all_finite_values(u) and all_finite_values(W1n) and all_finite_values(W2n)):
         return 5
     return 0

@@ -109,8 +109,9 @@ def restoring_wrench(robot, plant, q, data=None) -> np.ndarray:
     """``g_hat(q)`` (6,): the base rows of ``G(q) - G_B(q)`` of a floating tree (N; N m, body axes).
 
     ``G`` from ``pinocchio.computeGeneralizedGravity`` of ``robot.model`` (the vehicle's and
-    the arm's weights), ``G_B`` from ``plant.hydro_terms(q, 0).G_B`` (hull and link buoyancy).
-    ``+g_hat`` is the body wrench that holds the tree still (with the arm rows held by its joints).
+    the arm's weights), ``G_B`` from ``plant.buoyancy_forces(q)`` (hull and link buoyancy, equal to
+    ``plant.hydro_terms(q, 0).G_B``). ``+g_hat`` is the body wrench that holds the tree still (with the
+    arm rows held by its joints).
 
     Parameters
     ----------
@@ -123,8 +124,9 @@ def restoring_wrench(robot, plant, q, data=None) -> np.ndarray:
         Scratch space of ``robot.model`` (default: a new one).
     """
     data = robot.model.createData() if data is None else data
-    G = pin.computeGeneralizedGravity(robot.model, data, np.asarray(q, float))
-    return np.asarray(G[:6]) - np.asarray(plant.hydro_terms(q, np.zeros(robot.nv)).G_B[:6])
+    q = np.asarray(q, float)
+    G = pin.computeGeneralizedGravity(robot.model, data, q)
+    return G[:6] - plant.buoyancy_forces(q)[:6]
 
 
 # -- gains ----------------------------------------------------------------------------------------
@@ -346,7 +348,6 @@ class StationKeeping(ControllerBase):
         if self.gains is None:
             self.gains = StationGains.design(self.m_diag, self.d_diag, self.omega, self.kappa, self.integral_error)
         g = self.gains
-        self._Kp, self._Ki, self._Kd = np.array(g.Kp), np.array(g.Ki), np.array(g.Kd)
         self._lim = np.array(g.integral_limit)
         self._arm = slice(6, layout.nv)
         self._zero6 = np.zeros(6)
@@ -376,8 +377,7 @@ class StationKeeping(ControllerBase):
     def restoring(self, q) -> np.ndarray:
         """``g_hat(q)`` (6,) of the nominal (N, N m): see :func:`restoring_wrench`."""
         self._require_bound()
-        G = pin.computeGeneralizedGravity(self.robot.model, self._data, q)
-        return G[:6] - self.nominal.buoyancy_forces(q)[:6]
+        return restoring_wrench(self.robot, self.nominal, q, self._data)
 
     def feedforward_wrench(self, q, v, a_arm) -> np.ndarray:
         """``w_ff`` (6,): first six entries of ``rnea(q, v, [0_6; a_arm])`` of the nominal with gravity zero.
@@ -439,9 +439,8 @@ class StationKeeping(ControllerBase):
         q_d, v_d, a_d = ref
         w_ff = self.feedforward_wrench(q, v, a_d[self._arm]) if self.feedforward else self._zero6
         f, u, xi, e, w = np.empty(self.nu), np.empty(self.nu), np.empty(6), np.empty(6), np.empty(6)
-        G = pin.computeGeneralizedGravity(self.robot.model, self._data, q)      # g_hat = G - G_B, in the kernel
-        s = station_law(q, v, q_d, v_d, state.integral, G, self.nominal.buoyancy_forces(q), w_ff, self._P,
-                        float(period), f, u, xi, e, w)
+        s = station_law(q, v, q_d, v_d, state.integral, self.restoring(q), w_ff, self._P, float(period), f, u, xi,
+                        e, w)
         if s < 0.0:
             raise StateError(f"{self.label}: non-finite desired wrench {w} (check meas and ref)")
         if self.allocator is None:

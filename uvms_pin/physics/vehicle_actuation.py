@@ -16,8 +16,8 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError, StateError
-from .thrusters import (poly_table, poly_thrusts, WRENCH_AXES, Allocator, ThrusterCommands, allocation_matrix, as_curves, commands_from,
-                        curve_limits, frozen_array, scale_to_limits)
+from .thrusters import (WRENCH_AXES, Allocator, ThrusterCommands, allocation_matrix, as_curves, commands_from,
+                        curve_limits, frozen_array, poly_table, poly_thrusts, scale_to_limits)
 
 __all__ = ["Thrusters", "BodyWrench", "thrust_lag_rate"]
 
@@ -174,9 +174,7 @@ class Thrusters(_VehicleActuation):
         if last is not None and last[0] == key:
             return last[1].copy()
         c = self.applied(u)
-        table = self.__dict__.get("_poly_table")
-        if table is None:
-            table = self.__dict__["_poly_table"] = poly_table(self.curves)
+        table = self._polynomials()
         if table.shape[0]:                 # every curve a polynomial: all thrusts in one compiled call
             f = np.empty(self.n_t)
             poly_thrusts(table, c, f)
@@ -184,6 +182,13 @@ class Thrusters(_VehicleActuation):
             f = np.array([curve.thrust(c[k]) for k, curve in enumerate(self.curves)], dtype=float)
         self.__dict__["_last_thrust"] = (key, f)
         return f.copy()
+
+    def _polynomials(self) -> np.ndarray:
+        """The curves' coefficient table for :func:`poly_thrusts` (built once; (0, 0) unless all are polynomials)."""
+        table = self.__dict__.get("_poly_table")
+        if table is None:
+            table = self.__dict__["_poly_table"] = poly_table(self.curves)
+        return table
 
     def thrust(self, z, u) -> np.ndarray:
         """The thrusts now (N), (n_t,): the state ``z`` when lagged, else ``F(c)``."""
@@ -213,9 +218,7 @@ class Thrusters(_VehicleActuation):
     def kernel_input(self, u) -> np.ndarray:
         """What the kernel needs of the held commands ``u`` (n_t,) (a float array, as the integrators give
         it): the steady thrusts ``F_k(c_k)`` (N) of the commands clipped to [-1, 1] (a new array)."""
-        table = self.__dict__.get("_poly_table")
-        if table is None:
-            table = self.__dict__["_poly_table"] = poly_table(self.curves)
+        table = self._polynomials()
         if table.shape[0] and u.shape == (self.n_t,):
             f = np.empty(self.n_t)
             poly_thrusts(table, u, f)          # clips each command to [-1, 1] itself

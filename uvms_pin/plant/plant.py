@@ -37,9 +37,6 @@ from .state import StateLayout
 
 __all__ = ["Plant"]
 
-_STATUS_TEXT = K.STATUS_TEXT
-
-
 class PlantData:
     """Scratch space of one caller of a :class:`Plant` (Pinocchio ``Data``).
 
@@ -493,7 +490,7 @@ class Plant:
         else:
             out, status = K.xdot(x, u, Mu, nle, d, self._F, self._IC, uc)
         if status:
-            raise StateError(f"t = {t:.6g} s: {_STATUS_TEXT[status]}; x = {x}, u = {u}")
+            raise StateError(f"t = {t:.6g} s: {K.STATUS_TEXT[status]}; x = {x}, u = {u}")
         return out
 
     def disturbance_at(self, t: float, delta=None) -> np.ndarray:
@@ -514,7 +511,7 @@ class Plant:
         out, status = K.xdot(x, np.zeros(self._n_arm_u), Mu, nle, d - tau, self._F_direct, self._IC_direct,
                              self._current_buffer(q, t))
         if status:
-            raise StateError(f"{_STATUS_TEXT[status]}; q = {q}, v = {v}, tau = {tau}")
+            raise StateError(f"{K.STATUS_TEXT[status]}; q = {q}, v = {v}, tau = {tau}")
         return out[self.n:2 * self.n]
 
     def ee_positions(self, Q) -> np.ndarray:

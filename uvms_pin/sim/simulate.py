@@ -220,7 +220,6 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     layout = plant.layout
     check_memory(steps * dt, dt, nq=layout.nq, nv=layout.nv, nz=layout.nz, nu=layout.nu, what="this run")
     plant.check_step(dt)
-    layout = plant.layout
     nq, nv, nx, nu = layout.nq, layout.nv, layout.nx, layout.nu
     bounds = DivergenceBounds() if bounds is None else bounds
     bvec = bounds.vector(layout)
