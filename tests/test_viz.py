@@ -405,7 +405,10 @@ def test_an_installed_copy_finds_its_page_assets(tmp_path):
         pytest.skip("not a source checkout")
     tomllib = pytest.importorskip("tomllib")
     project = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))
-    assert {"uvms_pin.viz", "uvms_pin.viz.assets"} <= set(project["tool"]["setuptools"]["packages"])
+    listed = set(project["tool"]["setuptools"]["packages"])
+    assert {"uvms_pin.viz", "uvms_pin.viz.assets"} <= listed
+    on_disk = {".".join(p.parent.relative_to(root).parts) for p in (root / "uvms_pin").rglob("__init__.py")}
+    assert on_disk <= listed, f"packages missing from pyproject.toml: {sorted(on_disk - listed)}"
     src = tmp_path / "src"                     # what an sdist holds: the package folders and the metadata files
     skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
     for name in {"uvms_pin", *project["tool"]["setuptools"].get("package-dir", {}).values()}:

@@ -69,7 +69,7 @@ STATUS_TEXT = {
 }
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _layout(n, nb):
     o_axis = 4
     o_R0 = o_axis + 3 * n
@@ -112,7 +112,7 @@ def pack_hulls(hulls) -> np.ndarray:
 _IC_HEADER = 8
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ic_offsets(n, nu):
     o_kind = _IC_HEADER
     o_par = o_kind + n
@@ -123,7 +123,7 @@ def _ic_offsets(n, nu):
     return o_kind, o_par, o_iq, o_iv, o_act, o_bj
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_to_matrix(x, y, z, w, R):
     """Rotation matrix of a unit quaternion (x, y, z, w) (Pinocchio's order)."""
     R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
@@ -137,177 +137,208 @@ def quat_to_matrix(x, y, z, w, R):
     R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
-def _rot(a0, a1, a2, c, s, R):
-    """Rodrigues: R = rotation about unit axis a by the angle whose cosine and sine are (c, s)."""
+@njit(cache=True, error_model="numpy")
+def _rot_into(a0, a1, a2, c, s, S, o):
+    """Rodrigues: ``S[o:o+9]`` (row-major) = rotation about unit axis a by the angle whose cosine and sine
+    are (c, s)."""
     C = 1.0 - c
-    R[0, 0] = c + a0 * a0 * C
-    R[0, 1] = a0 * a1 * C - a2 * s
-    R[0, 2] = a0 * a2 * C + a1 * s
-    R[1, 0] = a1 * a0 * C + a2 * s
-    R[1, 1] = c + a1 * a1 * C
-    R[1, 2] = a1 * a2 * C - a0 * s
-    R[2, 0] = a2 * a0 * C - a1 * s
-    R[2, 1] = a2 * a1 * C + a0 * s
-    R[2, 2] = c + a2 * a2 * C
+    S[o] = c + a0 * a0 * C
+    S[o + 1] = a0 * a1 * C - a2 * s
+    S[o + 2] = a0 * a2 * C + a1 * s
+    S[o + 3] = a1 * a0 * C + a2 * s
+    S[o + 4] = c + a1 * a1 * C
+    S[o + 5] = a1 * a2 * C - a0 * s
+    S[o + 6] = a2 * a0 * C - a1 * s
+    S[o + 7] = a2 * a1 * C + a0 * s
+    S[o + 8] = c + a2 * a2 * C
 
 
-@njit(cache=True)
-def _act_inv(R, p, m, out):
-    """Motion ``m = (nu, w)`` of the parent frame seen in the child frame placed at (R, p).
-
+@njit(cache=True, error_model="numpy")
+def _act_inv_into(S, r, pr, src, ss, dst, ds):
+    """Motion ``m = (nu, w)`` of the parent frame seen in the child frame placed at (R, p):
     ``w' = R^T w``, ``nu' = R^T (nu + w x p)`` (Pinocchio's ``SE3.actInv`` on a Motion).
-    """
-    w0, w1, w2 = m[3], m[4], m[5]
-    n0 = m[0] + w1 * p[2] - w2 * p[1]
-    n1 = m[1] + w2 * p[0] - w0 * p[2]
-    n2 = m[2] + w0 * p[1] - w1 * p[0]
+
+    All in the workspace ``S``: R row-major at ``r``, p at ``pr``, m's entries at ``src + i ss``, the
+    result's at ``dst + i ds`` (the two do not overlap)."""
+    w0, w1, w2 = S[src + 3 * ss], S[src + 4 * ss], S[src + 5 * ss]
+    p0, p1, p2 = S[pr], S[pr + 1], S[pr + 2]
+    n0 = S[src] + w1 * p2 - w2 * p1
+    n1 = S[src + ss] + w2 * p0 - w0 * p2
+    n2 = S[src + 2 * ss] + w0 * p1 - w1 * p0
     for i in range(3):
-        out[i] = R[0, i] * n0 + R[1, i] * n1 + R[2, i] * n2
-        out[3 + i] = R[0, i] * w0 + R[1, i] * w1 + R[2, i] * w2
+        S[dst + i * ds] = S[r + i] * n0 + S[r + 3 + i] * n1 + S[r + 6 + i] * n2
+        S[dst + (3 + i) * ds] = S[r + i] * w0 + S[r + 3 + i] * w1 + S[r + 6 + i] * w2
 
 
-@njit(cache=True)
-def kinematics(q, v, kind, parent, idx_q, idx_v, axis, R0, p0):
-    """Forward kinematics of a tree of 1-DoF joints with local twists, bias accelerations and Jacobians.
+# ----------------------------------------------------------------------------- the workspace
+# The kernels below work in one float array ``S`` (a run's buffer, or one allocated by the public
+# wrappers), from an offset ``o``: no array is allocated or reshaped on the hot path. Its parts, for n
+# joints, nv velocities and nb strip bodies, are those of :func:`ws_offsets`, in this order:
+# kinematics ``oR (n, 3, 3) | op (n, 3) | J (n, 6, nv) | V (n, 6) | Ab (n, 6) | scratch (21)``, the
+# hydrodynamic sums ``M_A (nv, nv) | h_A | tau_D | G_B | tau_FK (nv each) | wrenches (nb, 6) | A J (6, nv)
+# | 6-vectors (5 x 6)``, then the solve ``M + M_A (nv, nv) | rhs (nv) | Delta (nv)``; all row-major.
 
-    Returns
-    -------
-    oR : (n, 3, 3) joint-frame rotations in the base frame
-    op : (n, 3) joint-frame origins in the base frame
-    J : (n, 6, nv) LOCAL joint Jacobians (``v_k = J[k] @ v``; a free flyer's motion subspace is I6)
-    V : (n, 6) LOCAL twists
-    Ab : (n, 6) LOCAL spatial bias accelerations ``dJ[k]/dt @ v`` (q'' = 0)
+@njit(cache=True, error_model="numpy")
+def ws_offsets(IC, o):
+    """Offsets in the workspace from ``o``: ``(oR, op, J, V, Ab, scratch, M_A, h_A, tau_D, G_B, tau_FK,
+    wrenches, A J, vectors, M + M_A, rhs, Delta, end)``."""
+    n, nb, nv = IC[0], IC[1], IC[6]
+    oR = o
+    op = oR + 9 * n
+    oJ = op + 3 * n
+    oV = oJ + 6 * n * nv
+    oA = oV + 6 * n
+    oT = oA + 6 * n
+    oMA = oT + 21
+    ohA = oMA + nv * nv
+    otD = ohA + nv
+    oGB = otD + nv
+    oFK = oGB + nv
+    owD = oFK + nv
+    oAJ = owD + 6 * nb
+    ovec = oAJ + 6 * nv
+    oMt = ovec + 30
+    orhs = oMt + nv * nv
+    odl = orhs + nv
+    return oR, op, oJ, oV, oA, oT, oMA, ohA, otD, oGB, oFK, owD, oAJ, ovec, oMt, orhs, odl, odl + nv
+
+
+def ws_size(IC) -> int:
+    """Floats of the workspace of a model's packed integers ``IC``."""
+    return int(ws_offsets(np.asarray(IC, np.int64), 0)[-1])
+
+
+@njit(cache=True, error_model="numpy")
+def kinematics_into(q, v, F, IC, S, o):
+    """Forward kinematics of a tree of 1-DoF joints (and free flyers) with local twists, bias
+    accelerations and Jacobians, into the workspace ``S`` at ``o`` (:func:`ws_offsets`):
+
+    - ``oR`` (n, 3, 3) joint-frame rotations in the base frame, ``op`` (n, 3) their origins;
+    - ``J`` (n, 6, nv) LOCAL joint Jacobians (``v_k = J[k] @ v``; a free flyer's motion subspace is I6);
+    - ``V`` (n, 6) LOCAL twists; ``Ab`` (n, 6) LOCAL spatial bias accelerations ``dJ[k]/dt @ v`` (q'' = 0).
     """
-    n = kind.shape[0]
-    nv = v.shape[0]
-    oR = np.empty((n, 3, 3))
-    op = np.empty((n, 3))
-    J = np.zeros((n, 6, nv))
-    V = np.zeros((n, 6))
-    Ab = np.zeros((n, 6))
-    Rj = np.empty((3, 3))
-    Rrel = np.empty((3, 3))
-    prel = np.empty(3)
-    tmp = np.empty(6)
+    n, nu, nv = IC[0], IC[5], IC[6]
+    o_axis = 4
+    o_R0 = o_axis + 3 * n
+    o_p0 = o_R0 + 9 * n
+    o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
+    oR, op, oJ, oV, oA, oT = ws_offsets(IC, o)[:6]
+    rj, rr, pr = oT, oT + 9, oT + 18
+    for i in range(oJ, oV):
+        S[i] = 0.0
     for k in range(n):
-        a0, a1, a2 = axis[k, 0], axis[k, 1], axis[k, 2]
-        iq = idx_q[k]
-        iv = idx_v[k]
-        if kind[k] == 3:
-            quat_to_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6], Rj)
+        a0, a1, a2 = F[o_axis + 3 * k], F[o_axis + 3 * k + 1], F[o_axis + 3 * k + 2]
+        kd = IC[o_kind + k]
+        iq = IC[o_iq + k]
+        iv = IC[o_iv + k]
+        b = o_R0 + 9 * k
+        bp = o_p0 + 3 * k
+        if kd == 3:
+            Rq = np.empty((3, 3))
+            quat_to_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6], Rq)
             for i in range(3):
                 for j in range(3):
-                    Rrel[i, j] = R0[k, i, 0] * Rj[0, j] + R0[k, i, 1] * Rj[1, j] + R0[k, i, 2] * Rj[2, j]
-                prel[i] = p0[k, i] + R0[k, i, 0] * q[iq] + R0[k, i, 1] * q[iq + 1] + R0[k, i, 2] * q[iq + 2]
-        elif kind[k] != 1:
-            if kind[k] == 0:
-                _rot(a0, a1, a2, math.cos(q[iq]), math.sin(q[iq]), Rj)
+                    S[rr + 3 * i + j] = F[b + 3 * i] * Rq[0, j] + F[b + 3 * i + 1] * Rq[1, j] + F[b + 3 * i + 2] * Rq[2, j]
+                S[pr + i] = F[bp + i] + F[b + 3 * i] * q[iq] + F[b + 3 * i + 1] * q[iq + 1] + F[b + 3 * i + 2] * q[iq + 2]
+        elif kd != 1:
+            if kd == 0:
+                _rot_into(a0, a1, a2, math.cos(q[iq]), math.sin(q[iq]), S, rj)
             else:
-                _rot(a0, a1, a2, q[iq], q[iq + 1], Rj)
+                _rot_into(a0, a1, a2, q[iq], q[iq + 1], S, rj)
             for i in range(3):
                 for j in range(3):
-                    Rrel[i, j] = R0[k, i, 0] * Rj[0, j] + R0[k, i, 1] * Rj[1, j] + R0[k, i, 2] * Rj[2, j]
-                prel[i] = p0[k, i]
+                    S[rr + 3 * i + j] = (F[b + 3 * i] * S[rj + j] + F[b + 3 * i + 1] * S[rj + 3 + j]
+                                         + F[b + 3 * i + 2] * S[rj + 6 + j])
+                S[pr + i] = F[bp + i]
         else:
             for i in range(3):
                 for j in range(3):
-                    Rrel[i, j] = R0[k, i, j]
-                prel[i] = p0[k, i] + (R0[k, i, 0] * a0 + R0[k, i, 1] * a1 + R0[k, i, 2] * a2) * q[iq]
-        p = parent[k]
+                    S[rr + 3 * i + j] = F[b + 3 * i + j]
+                S[pr + i] = F[bp + i] + (F[b + 3 * i] * a0 + F[b + 3 * i + 1] * a1 + F[b + 3 * i + 2] * a2) * q[iq]
+        p = IC[o_par + k]
+        ck = oR + 9 * k
+        vk = oV + 6 * k
+        ak = oA + 6 * k
         if p < 0:
             for i in range(3):
                 for j in range(3):
-                    oR[k, i, j] = Rrel[i, j]
-                op[k, i] = prel[i]
+                    S[ck + 3 * i + j] = S[rr + 3 * i + j]
+                S[op + 3 * k + i] = S[pr + i]
+            for i in range(6):
+                S[vk + i] = 0.0
+                S[ak + i] = 0.0
         else:
+            cp = oR + 9 * p
             for i in range(3):
                 for j in range(3):
-                    oR[k, i, j] = (oR[p, i, 0] * Rrel[0, j] + oR[p, i, 1] * Rrel[1, j]
-                                   + oR[p, i, 2] * Rrel[2, j])
-                op[k, i] = op[p, i] + (oR[p, i, 0] * prel[0] + oR[p, i, 1] * prel[1]
-                                       + oR[p, i, 2] * prel[2])
+                    S[ck + 3 * i + j] = (S[cp + 3 * i] * S[rr + j] + S[cp + 3 * i + 1] * S[rr + 3 + j]
+                                         + S[cp + 3 * i + 2] * S[rr + 6 + j])
+                S[op + 3 * k + i] = S[op + 3 * p + i] + (S[cp + 3 * i] * S[pr] + S[cp + 3 * i + 1] * S[pr + 1]
+                                                         + S[cp + 3 * i + 2] * S[pr + 2])
             for c in range(iv):
-                _act_inv(Rrel, prel, J[p, :, c], tmp)
-                for i in range(6):
-                    J[k, i, c] = tmp[i]
-            _act_inv(Rrel, prel, V[p], tmp)
-            for i in range(6):
-                V[k, i] = tmp[i]
-            _act_inv(Rrel, prel, Ab[p], tmp)
-            for i in range(6):
-                Ab[k, i] = tmp[i]
+                _act_inv_into(S, rr, pr, oJ + 6 * p * nv + c, nv, oJ + 6 * k * nv + c, nv)
+            _act_inv_into(S, rr, pr, oV + 6 * p, 1, vk, 1)
+            _act_inv_into(S, rr, pr, oA + 6 * p, 1, ak, 1)
         # motion subspace S_k and joint velocity vJ = S_k v_k
+        jk = oJ + 6 * k * nv
         vJ0 = vJ1 = vJ2 = vJ3 = vJ4 = vJ5 = 0.0
-        if kind[k] == 3:
+        if kd == 3:
             for i in range(6):
-                J[k, i, iv + i] = 1.0
+                S[jk + i * nv + iv + i] = 1.0
             vJ0, vJ1, vJ2 = v[iv], v[iv + 1], v[iv + 2]
             vJ3, vJ4, vJ5 = v[iv + 3], v[iv + 4], v[iv + 5]
-        elif kind[k] != 1:
-            J[k, 3, iv] = a0
-            J[k, 4, iv] = a1
-            J[k, 5, iv] = a2
+        elif kd != 1:
+            S[jk + 3 * nv + iv] = a0
+            S[jk + 4 * nv + iv] = a1
+            S[jk + 5 * nv + iv] = a2
             vJ3, vJ4, vJ5 = a0 * v[iv], a1 * v[iv], a2 * v[iv]
         else:
-            J[k, 0, iv] = a0
-            J[k, 1, iv] = a1
-            J[k, 2, iv] = a2
+            S[jk + iv] = a0
+            S[jk + nv + iv] = a1
+            S[jk + 2 * nv + iv] = a2
             vJ0, vJ1, vJ2 = a0 * v[iv], a1 * v[iv], a2 * v[iv]
-        V[k, 0] += vJ0
-        V[k, 1] += vJ1
-        V[k, 2] += vJ2
-        V[k, 3] += vJ3
-        V[k, 4] += vJ4
-        V[k, 5] += vJ5
+        S[vk] += vJ0
+        S[vk + 1] += vJ1
+        S[vk + 2] += vJ2
+        S[vk + 3] += vJ3
+        S[vk + 4] += vJ4
+        S[vk + 5] += vJ5
         # a_k += v_k x vJ  (motion cross product: [w x nu2 + nu x w2 ; w x w2])
-        nu0, nu1, nu2, w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
-        Ab[k, 0] += w1 * vJ2 - w2 * vJ1 + nu1 * vJ5 - nu2 * vJ4
-        Ab[k, 1] += w2 * vJ0 - w0 * vJ2 + nu2 * vJ3 - nu0 * vJ5
-        Ab[k, 2] += w0 * vJ1 - w1 * vJ0 + nu0 * vJ4 - nu1 * vJ3
-        Ab[k, 3] += w1 * vJ5 - w2 * vJ4
-        Ab[k, 4] += w2 * vJ3 - w0 * vJ5
-        Ab[k, 5] += w0 * vJ4 - w1 * vJ3
-    return oR, op, J, V, Ab
+        nu0, nu1, nu2, w0, w1, w2 = S[vk], S[vk + 1], S[vk + 2], S[vk + 3], S[vk + 4], S[vk + 5]
+        S[ak] += w1 * vJ2 - w2 * vJ1 + nu1 * vJ5 - nu2 * vJ4
+        S[ak + 1] += w2 * vJ0 - w0 * vJ2 + nu2 * vJ3 - nu0 * vJ5
+        S[ak + 2] += w0 * vJ1 - w1 * vJ0 + nu0 * vJ4 - nu1 * vJ3
+        S[ak + 3] += w1 * vJ5 - w2 * vJ4
+        S[ak + 4] += w2 * vJ3 - w0 * vJ5
+        S[ak + 5] += w0 * vJ4 - w1 * vJ3
 
 
-@njit(cache=True)
-def unpack_kinematics(F, IC):
-    """The joint arrays ``(kind, parent, idx_q, idx_v, axis, R0, p0)`` of the packed constants."""
-    n = IC[0]
-    nb = IC[1]
-    nu = IC[5]
-    o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
-    o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
-    kind = IC[o_kind:o_kind + n]
-    parent = IC[o_par:o_par + n]
-    idx_q = IC[o_iq:o_iq + n]
-    idx_v = IC[o_iv:o_iv + n]
-    axis = F[o_axis:o_R0].reshape((n, 3))
-    R0 = F[o_R0:o_p0].reshape((n, 3, 3))
-    p0 = F[o_p0:o_c].reshape((n, 3))
-    return kind, parent, idx_q, idx_v, axis, R0, p0
+@njit(cache=True, error_model="numpy")
+def kinematics(q, v, F, IC):
+    """:func:`kinematics_into` in a workspace of its own: ``(oR (n, 3, 3), op (n, 3), J (n, 6, nv),
+    V (n, 6), Ab (n, 6))`` (new arrays)."""
+    n, nv = IC[0], IC[6]
+    offs = ws_offsets(IC, 0)
+    S = np.empty(offs[6])
+    kinematics_into(q, v, F, IC, S, 0)
+    oR, op, oJ, oV, oA, oT = offs[:6]
+    return (S[oR:op].copy().reshape((n, 3, 3)), S[op:oJ].copy().reshape((n, 3)),
+            S[oJ:oV].copy().reshape((n, 6, nv)), S[oV:oA].copy().reshape((n, 6)), S[oA:oT].copy().reshape((n, 6)))
 
 
-@njit(cache=True)
-def _kin(q, v, F, IC):
-    kind, parent, idx_q, idx_v, axis, R0, p0 = unpack_kinematics(F, IC)
-    return kinematics(q, v, kind, parent, idx_q, idx_v, axis, R0, p0)
-
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _body_joints(IC):
     n, nb, nu = IC[0], IC[1], IC[5]
     o_bj = _ic_offsets(n, nu)[5]
     return IC[o_bj:o_bj + nb]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def strip_points_world(q, F, IC):
     """World positions (nb, N + 1, 3) of every strip midpoint and (last row) every body centre."""
     n, nb, N = IC[0], IC[1], IC[2]
     o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
-    oR, op, J, V, Ab = _kin(q, np.zeros(IC[6]), F, IC)
+    oR, op, J, V, Ab = kinematics(q, np.zeros(IC[6]), F, IC)
     bj = _body_joints(IC)
     out = np.empty((nb, N + 1, 3))
     for b in range(nb):
@@ -324,7 +355,7 @@ def strip_points_world(q, F, IC):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _support(IC, k):
     """How many leading columns of joint ``k``'s Jacobian can be non-zero: its own velocity indices end
     there, and a joint's ancestors all have smaller ones (Pinocchio's order)."""
@@ -333,62 +364,75 @@ def _support(IC, k):
     return IC[o_iv + k] + (6 if IC[o_kind + k] == 3 else 1)
 
 
-@njit(cache=True, inline="always")
-def _add_JT_w(J, k, w, out, nc):
-    """``out += J[k]^T w``: the generalized force of a wrench w on body k (docs/model.md §2.1).
+@njit(cache=True, error_model="numpy")
+def _add_JT_w(S, oJ, nv, k, w, out, nc):
+    """``S[out:] += J[k]^T S[w:w+6]``: the generalized force of a wrench on body k (docs/model.md §2.1).
 
     Only the first ``nc`` columns of ``J[k]`` can be non-zero (:func:`_support`); the others add exact zeros.
     """
+    jk = oJ + 6 * k * nv
     for r in range(nc):
         s = 0.0
         for i in range(6):
-            s += J[k, i, r] * w[i]
-        out[r] += s
+            s += S[jk + i * nv + r] * S[w + i]
+        S[out + r] += s
 
 
-@njit(cache=True, inline="always")
-def _add_JT_A_J(J, k, A, AJ, MA, nc):
-    """``MA += J[k]^T A J[k]`` (``AJ`` (6, nv) is scratch): a body's added mass in joint space (2.1e), over the
-    first ``nc`` columns of ``J[k]`` (the rest are zero)."""
-    n = nc
+@njit(cache=True, error_model="numpy")
+def _add_JT_A_J(S, oJ, nv, k, F, a, aj, ma, nc):
+    """``M_A += J[k]^T A J[k]`` (``A`` (6, 6) at ``F[a:]``, ``A J`` (6, nv) scratch at ``S[aj:]``, ``M_A``
+    (nv, nv) at ``S[ma:]``): a body's added mass in joint space (2.1e), over the first ``nc`` columns."""
+    jk = oJ + 6 * k * nv
     for i in range(6):
-        for c in range(n):
+        for c in range(nc):
             s = 0.0
             for j in range(6):
-                s += A[i, j] * J[k, j, c]
-            AJ[i, c] = s
-    for r in range(n):
-        for c in range(n):
+                s += F[a + 6 * i + j] * S[jk + j * nv + c]
+            S[aj + i * nv + c] = s
+    for r in range(nc):
+        for c in range(nc):
             s = 0.0
             for i in range(6):
-                s += J[k, i, r] * AJ[i, c]
-            MA[r, c] += s
+                s += S[jk + i * nv + r] * S[aj + i * nv + c]
+            S[ma + r * nv + c] += s
 
 
-@njit(cache=True, inline="always")
-def _added_mass_wrench(A, ab, vr, munk, h, m):
-    """``h = A a_r (+ v_r x* (A v_r))``, ``m = A v_r``: a body's added-mass velocity wrench (2.1g)."""
+@njit(cache=True, error_model="numpy")
+def _added_mass_wrench(F, a, S, ab, vr, munk, h, m):
+    """``h = A a_r (+ v_r x* (A v_r))``, ``m = A v_r``: a body's added-mass velocity wrench (2.1g); ``A`` at
+    ``F[a:]``, the 6-vectors ``a_r, v_r, h, m`` at their offsets in ``S``."""
     for i in range(6):
         sa = 0.0
         sv = 0.0
         for j in range(6):
-            sa += A[i, j] * ab[j]
-            sv += A[i, j] * vr[j]
-        h[i] = sa
-        m[i] = sv
+            sa += F[a + 6 * i + j] * S[ab + j]
+            sv += F[a + 6 * i + j] * S[vr + j]
+        S[h + i] = sa
+        S[m + i] = sv
     if munk:
-        r0, r1, r2, rw0, rw1, rw2 = vr[0], vr[1], vr[2], vr[3], vr[4], vr[5]
-        h[0] += rw1 * m[2] - rw2 * m[1]
-        h[1] += rw2 * m[0] - rw0 * m[2]
-        h[2] += rw0 * m[1] - rw1 * m[0]
-        h[3] += rw1 * m[5] - rw2 * m[4] + r1 * m[2] - r2 * m[1]
-        h[4] += rw2 * m[3] - rw0 * m[5] + r2 * m[0] - r0 * m[2]
-        h[5] += rw0 * m[4] - rw1 * m[3] + r0 * m[1] - r1 * m[0]
+        r0, r1, r2, rw0, rw1, rw2 = S[vr], S[vr + 1], S[vr + 2], S[vr + 3], S[vr + 4], S[vr + 5]
+        m0, m1, m2, m3, m4, m5 = S[m], S[m + 1], S[m + 2], S[m + 3], S[m + 4], S[m + 5]
+        S[h] += rw1 * m2 - rw2 * m1
+        S[h + 1] += rw2 * m0 - rw0 * m2
+        S[h + 2] += rw0 * m1 - rw1 * m0
+        S[h + 3] += rw1 * m5 - rw2 * m4 + r1 * m2 - r2 * m1
+        S[h + 4] += rw2 * m3 - rw0 * m5 + r2 * m0 - r0 * m2
+        S[h + 5] += rw0 * m4 - rw1 * m3 + r0 * m1 - r1 * m0
 
 
-@njit(cache=True)
-def hydro_terms(q, v, F, IC, uc):
-    """``M_A (nv, nv), h_A (nv,), tau_D (nv,), G_B (nv,)``, drag wrenches (nb, 6), ``tau_FK (nv,)``.
+@njit(cache=True, error_model="numpy")
+def _put_wrench(S, w, f0, f1, f2, r0, r1, r2):
+    """``S[w:w+6] = (f, r x f)``: the wrench of a force f applied at the point r."""
+    S[w], S[w + 1], S[w + 2] = f0, f1, f2
+    S[w + 3] = r1 * f2 - r2 * f1
+    S[w + 4] = r2 * f0 - r0 * f2
+    S[w + 5] = r0 * f1 - r1 * f0
+
+
+@njit(cache=True, error_model="numpy")
+def hydro_into(q, v, F, IC, uc, S, o):
+    """The hydrodynamic sums into the workspace ``S`` at ``o`` (:func:`ws_offsets`): ``M_A (nv, nv), h_A,
+    tau_D, G_B, tau_FK`` (nv each) and the strip bodies' drag wrenches (nb, 6), after the kinematics.
 
     docs/model.md §2.1: in a current, the added-mass bias acceleration is
     ``a + [w x u_c,i - R^T du_c/dt ; 0]`` (the current's body-frame components
@@ -397,100 +441,81 @@ def hydro_terms(q, v, F, IC, uc):
     """
     nj, nb, N, flags, nu, n, nh = IC[0], IC[1], IC[2], IC[3], IC[5], IC[6], IC[7]
     o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(nj, nb)
-    bj = _body_joints(IC)
+    o_bj = _ic_offsets(nj, nu)[5]
+    oR, op, oJ, oV, oA, oT, oMA, ohA, otD, oGB, oFK, owD, oAJ, ovec = ws_offsets(IC, o)[:14]
+    kinematics_into(q, v, F, IC, S, o)
+    for i in range(oMA, oAJ):
+        S[i] = 0.0
+    vr, ab, h, m, w = ovec, ovec + 6, ovec + 12, ovec + 18, ovec + 24
     rho = F[0]
     g0, g1, g2 = F[1], F[2], F[3]
-    oR, op, J, V, Ab = _kin(q, v, F, IC)
-    MA = np.zeros((n, n))
-    hA = np.zeros(n)
-    tD = np.zeros(n)
-    GB = np.zeros(n)
-    wD = np.zeros((nb, 6))
-    tFK = np.zeros(n)
     per_point = (flags & FLAG_CURRENT_FIELD) != 0
     uniform = (flags & FLAG_CURRENT_UNIFORM) != 0
     current = per_point or uniform
-    AJ = np.empty((6, n))
-    vr = np.empty(6)
-    f6 = np.empty(6)
-    ucl = np.zeros(3)
-    ucd = np.zeros(3)
-    ab = np.empty(6)
-    h = np.empty(6)
-    m = np.empty(6)
     for b in range(nb):
-        k = bj[b]
+        k = IC[o_bj + b]
         nc = _support(IC, k)
-        L = F[o_prm + 8 * b]
-        D = F[o_prm + 8 * b + 1]
-        Vol = F[o_prm + 8 * b + 2]
-        Cdn = F[o_prm + 8 * b + 3]
-        Cdt = F[o_prm + 8 * b + 4]
-        dn = F[o_prm + 8 * b + 5]
-        dt = F[o_prm + 8 * b + 6]
-        ds = F[o_prm + 8 * b + 7]
+        pb = o_prm + 8 * b
+        L, D, Vol, Cdn, Cdt = F[pb], F[pb + 1], F[pb + 2], F[pb + 3], F[pb + 4]
+        dn, dt, ds = F[pb + 5], F[pb + 6], F[pb + 7]
         c0, c1, c2 = F[o_c + 3 * b], F[o_c + 3 * b + 1], F[o_c + 3 * b + 2]
         e0, e1, e2 = F[o_e + 3 * b], F[o_e + 3 * b + 1], F[o_e + 3 * b + 2]
-        nu0, nu1, nu2, w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
-        for i in range(6):
-            f6[i] = 0.0
+        vk = oV + 6 * k
+        ck = oR + 9 * k                   # oR[k, r, i] = S[ck + 3 r + i]
+        nu0, nu1, nu2, w0, w1, w2 = S[vk], S[vk + 1], S[vk + 2], S[vk + 3], S[vk + 4], S[vk + 5]
         # ---- the current at the centre and its time derivative, in frame k: R^T u_c, R^T du_c/dt
+        ul0 = ul1 = ul2 = ud0 = ud1 = ud2 = 0.0
         if current:
             rc, rd, bc = (N, N + 1, b) if per_point else (0, 1, 0)
-            for i in range(3):
-                ucl[i] = oR[k, 0, i] * uc[bc, rc, 0] + oR[k, 1, i] * uc[bc, rc, 1] + oR[k, 2, i] * uc[bc, rc, 2]
-                ucd[i] = oR[k, 0, i] * uc[bc, rd, 0] + oR[k, 1, i] * uc[bc, rd, 1] + oR[k, 2, i] * uc[bc, rd, 2]
+            ul0 = S[ck] * uc[bc, rc, 0] + S[ck + 3] * uc[bc, rc, 1] + S[ck + 6] * uc[bc, rc, 2]
+            ul1 = S[ck + 1] * uc[bc, rc, 0] + S[ck + 4] * uc[bc, rc, 1] + S[ck + 7] * uc[bc, rc, 2]
+            ul2 = S[ck + 2] * uc[bc, rc, 0] + S[ck + 5] * uc[bc, rc, 1] + S[ck + 8] * uc[bc, rc, 2]
+            ud0 = S[ck] * uc[bc, rd, 0] + S[ck + 3] * uc[bc, rd, 1] + S[ck + 6] * uc[bc, rd, 2]
+            ud1 = S[ck + 1] * uc[bc, rd, 0] + S[ck + 4] * uc[bc, rd, 1] + S[ck + 7] * uc[bc, rd, 2]
+            ud2 = S[ck + 2] * uc[bc, rd, 0] + S[ck + 5] * uc[bc, rd, 1] + S[ck + 8] * uc[bc, rd, 2]
         # ---- added mass: M_A += J^T A J ; h_A += J^T (A a_r + v_r x* (A v_r))   (2.1d)
         if flags & FLAG_ADDED_MASS:
-            A = F[o_A + 36 * b:o_A + 36 * (b + 1)].reshape((6, 6))
-            for i in range(3):
-                vr[i] = V[k, i] - ucl[i]
-                vr[3 + i] = V[k, 3 + i]
+            a = o_A + 36 * b
+            S[vr], S[vr + 1], S[vr + 2] = nu0 - ul0, nu1 - ul1, nu2 - ul2
+            S[vr + 3], S[vr + 4], S[vr + 5] = w0, w1, w2
             for i in range(6):
-                ab[i] = Ab[k, i]
+                S[ab + i] = S[oA + 6 * k + i]
             if current:          # a_r = a + [w x u_c,i - R^T du_c/dt ; 0]
-                ab[0] += w1 * ucl[2] - w2 * ucl[1] - ucd[0]
-                ab[1] += w2 * ucl[0] - w0 * ucl[2] - ucd[1]
-                ab[2] += w0 * ucl[1] - w1 * ucl[0] - ucd[2]
-            _add_JT_A_J(J, k, A, AJ, MA, nc)
-            # m = A v_r ; h = A a + v_r x* m
-            _added_mass_wrench(A, ab, vr, True, h, m)
-            _add_JT_w(J, k, h, hA, nc)
+                S[ab] += w1 * ul2 - w2 * ul1 - ud0
+                S[ab + 1] += w2 * ul0 - w0 * ul2 - ud1
+                S[ab + 2] += w0 * ul1 - w1 * ul0 - ud2
+            _add_JT_A_J(S, oJ, n, k, F, a, oAJ, oMA, nc)
+            _added_mass_wrench(F, a, S, ab, vr, True, h, m)
+            _add_JT_w(S, oJ, n, k, h, ohA, nc)
         # ---- buoyancy: f = R^T (-rho V g) at c
         if flags & FLAG_BUOYANCY:
-            fb0 = -rho * Vol * (oR[k, 0, 0] * g0 + oR[k, 1, 0] * g1 + oR[k, 2, 0] * g2)
-            fb1 = -rho * Vol * (oR[k, 0, 1] * g0 + oR[k, 1, 1] * g1 + oR[k, 2, 1] * g2)
-            fb2 = -rho * Vol * (oR[k, 0, 2] * g0 + oR[k, 1, 2] * g1 + oR[k, 2, 2] * g2)
-            wb = np.array((fb0, fb1, fb2, c1 * fb2 - c2 * fb1, c2 * fb0 - c0 * fb2, c0 * fb1 - c1 * fb0))
-            _add_JT_w(J, k, wb, GB, nc)
+            fb0 = -rho * Vol * (S[ck] * g0 + S[ck + 3] * g1 + S[ck + 6] * g2)
+            fb1 = -rho * Vol * (S[ck + 1] * g0 + S[ck + 4] * g1 + S[ck + 7] * g2)
+            fb2 = -rho * Vol * (S[ck + 2] * g0 + S[ck + 5] * g1 + S[ck + 8] * g2)
+            _put_wrench(S, w, fb0, fb1, fb2, c0, c1, c2)
+            _add_JT_w(S, oJ, n, k, w, oGB, nc)
         # ---- Froude-Krylov: the pressure gradient of an accelerating flow, rho V R^T du_c/dt at c   (2.1h)
         if current and (flags & FLAG_FROUDE_KRYLOV):
-            ff0, ff1, ff2 = rho * Vol * ucd[0], rho * Vol * ucd[1], rho * Vol * ucd[2]
-            wf = np.array((ff0, ff1, ff2, c1 * ff2 - c2 * ff1, c2 * ff0 - c0 * ff2, c0 * ff1 - c1 * ff0))
-            _add_JT_w(J, k, wf, tFK, nc)
-        # ---- strip drag on the velocity relative to the current
+            _put_wrench(S, w, rho * Vol * ud0, rho * Vol * ud1, rho * Vol * ud2, c0, c1, c2)
+            _add_JT_w(S, oJ, n, k, w, oFK, nc)
+        # ---- strip drag on the velocity relative to the current (uniform: the centre's, R^T u_c)
         if flags & FLAG_DRAG:
             kn = 0.5 * rho * Cdn * D
             kt = 0.5 * rho * Cdt * math.pi * D
-            if uniform and not per_point:
-                for i in range(3):
-                    ucl[i] = oR[k, 0, i] * uc[0, 0, 0] + oR[k, 1, i] * uc[0, 0, 1] + oR[k, 2, i] * uc[0, 0, 2]
-            elif not per_point:
-                ucl[0] = 0.0
-                ucl[1] = 0.0
-                ucl[2] = 0.0
+            us0, us1, us2 = (ul0, ul1, ul2) if uniform and not per_point else (0.0, 0.0, 0.0)
+            s0 = s1 = s2 = s3 = s4 = s5 = 0.0
             for sidx in range(N):
                 sk = -0.5 * L + (sidx + 0.5) * ds
                 p0_ = c0 + sk * e0
                 p1_ = c1 + sk * e1
                 p2_ = c2 + sk * e2
                 if per_point:
-                    for i in range(3):
-                        ucl[i] = (oR[k, 0, i] * uc[b, sidx, 0] + oR[k, 1, i] * uc[b, sidx, 1]
-                                  + oR[k, 2, i] * uc[b, sidx, 2])
-                u0 = nu0 + w1 * p2_ - w2 * p1_ - ucl[0]
-                u1 = nu1 + w2 * p0_ - w0 * p2_ - ucl[1]
-                u2 = nu2 + w0 * p1_ - w1 * p0_ - ucl[2]
+                    us0 = S[ck] * uc[b, sidx, 0] + S[ck + 3] * uc[b, sidx, 1] + S[ck + 6] * uc[b, sidx, 2]
+                    us1 = S[ck + 1] * uc[b, sidx, 0] + S[ck + 4] * uc[b, sidx, 1] + S[ck + 7] * uc[b, sidx, 2]
+                    us2 = S[ck + 2] * uc[b, sidx, 0] + S[ck + 5] * uc[b, sidx, 1] + S[ck + 8] * uc[b, sidx, 2]
+                u0 = nu0 + w1 * p2_ - w2 * p1_ - us0
+                u1 = nu1 + w2 * p0_ - w0 * p2_ - us1
+                u2 = nu2 + w0 * p1_ - w1 * p0_ - us2
                 ue = u0 * e0 + u1 * e1 + u2 * e2
                 t0, t1, t2 = ue * e0, ue * e1, ue * e2
                 n0, n1, n2 = u0 - t0, u1 - t1, u2 - t2
@@ -501,131 +526,201 @@ def hydro_terms(q, v, F, IC, uc):
                 fx = an * n0 + at * t0
                 fy = an * n1 + at * t1
                 fz = an * n2 + at * t2
-                f6[0] += fx
-                f6[1] += fy
-                f6[2] += fz
-                f6[3] += p1_ * fz - p2_ * fy
-                f6[4] += p2_ * fx - p0_ * fz
-                f6[5] += p0_ * fy - p1_ * fx
+                s0 += fx
+                s1 += fy
+                s2 += fz
+                s3 += p1_ * fz - p2_ * fy
+                s4 += p2_ * fx - p0_ * fz
+                s5 += p0_ * fy - p1_ * fx
+            S[w], S[w + 1], S[w + 2], S[w + 3], S[w + 4], S[w + 5] = s0, s1, s2, s3, s4, s5
             for i in range(6):
-                wD[b, i] = f6[i]
-            _add_JT_w(J, k, f6, tD, nc)
+                S[owD + 6 * b + i] = S[w + i]
+            _add_JT_w(S, oJ, n, k, w, otD, nc)
     if nh > 0:
-        _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_mot + 6 * nu, MA, hA, tD, GB, tFK)
+        _hull_into(S, o, F, IC, uc, flags, o_mot + 6 * nu)
     for r in range(n):
         for c in range(r):
-            mm = 0.5 * (MA[r, c] + MA[c, r])
-            MA[r, c] = mm
-            MA[c, r] = mm
-    return MA, hA, tD, GB, wD, tFK
+            mm = 0.5 * (S[oMA + r * n + c] + S[oMA + c * n + r])
+            S[oMA + r * n + c] = mm
+            S[oMA + c * n + r] = mm
 
 
-@njit(cache=True)
-def _hull_terms(q, V, Ab, J, oR, F, IC, uc, flags, o_h, MA, hA, tD, GB, tFK):
-    """Add the hull bodies' terms (docs/model.md §8): added mass inside the mass matrix with its velocity
-    term at the relative twist, linear + quadratic damping, buoyancy and Froude-Krylov at ``r_B``."""
+@njit(cache=True, error_model="numpy")
+def hydro_terms(q, v, F, IC, uc):
+    """``M_A (nv, nv), h_A (nv,), tau_D (nv,), G_B (nv,)``, drag wrenches (nb, 6), ``tau_FK (nv,)``
+    (:func:`hydro_into` in a workspace of its own; new arrays)."""
+    n, nb = IC[6], IC[1]
+    offs = ws_offsets(IC, 0)
+    S = np.empty(offs[-1])
+    hydro_into(q, v, F, IC, uc, S, 0)
+    oMA, ohA, otD, oGB, oFK, owD, oAJ = offs[6:13]
+    return (S[oMA:ohA].copy().reshape((n, n)), S[ohA:otD].copy(), S[otD:oGB].copy(), S[oGB:oFK].copy(),
+            S[owD:oAJ].copy().reshape((nb, 6)), S[oFK:owD].copy())
+
+
+@njit(cache=True, error_model="numpy")
+def _hull_into(S, o, F, IC, uc, flags, o_h):
+    """Add the hull bodies' terms (docs/model.md §8) to the workspace's sums: added mass inside the mass
+    matrix with its velocity term at the relative twist, linear + quadratic damping, buoyancy and
+    Froude-Krylov at ``r_B``."""
     nj, nb, n, nh = IC[0], IC[1], IC[6], IC[7]
     per_point = (flags & FLAG_CURRENT_FIELD) != 0
     uniform = (flags & FLAG_CURRENT_UNIFORM) != 0
     munk = (flags & FLAG_HULL_MUNK) != 0
     o_hj = _ic_offsets(nj, IC[5])[5] + nb
+    oR, op, oJ, oV, oA, oT, oMA, ohA, otD, oGB, oFK, owD, oAJ, ovec = ws_offsets(IC, o)[:14]
+    vr, ab, h, m, w = ovec, ovec + 6, ovec + 12, ovec + 18, ovec + 24
     g0, g1, g2 = F[1], F[2], F[3]
     rho = F[0]
-    vr = np.empty(6)
-    ab = np.empty(6)
-    ucl = np.zeros(3)
-    ucd = np.zeros(3)
-    AJ = np.empty((6, n))
-    w = np.empty(6)
     for hb in range(nh):
         k = IC[o_hj + hb]
         nc = _support(IC, k)
-        o = o_h + HULL_SIZE * hb
-        A = F[o:o + 36].reshape((6, 6))
-        Dl = F[o + 36:o + 72].reshape((6, 6))
-        Dq = F[o + 72:o + 78]
-        rB0, rB1, rB2 = F[o + 78], F[o + 79], F[o + 80]
-        B = F[o + 81]
-        Vol = F[o + 82]
-        w0, w1, w2 = V[k, 3], V[k, 4], V[k, 5]
+        oh = o_h + HULL_SIZE * hb
+        rB0, rB1, rB2 = F[oh + 78], F[oh + 79], F[oh + 80]
+        B = F[oh + 81]
+        Vol = F[oh + 82]
+        vk = oV + 6 * k
+        ck = oR + 9 * k
+        w0, w1, w2 = S[vk + 3], S[vk + 4], S[vk + 5]
+        ul0 = ul1 = ul2 = ud0 = ud1 = ud2 = 0.0
         if uniform or per_point:       # the current at the hull's frame origin and its time derivative
             bc = 0 if uniform else nb + hb
-            rc, rd = 0, 1
-            for i in range(3):
-                ucl[i] = oR[k, 0, i] * uc[bc, rc, 0] + oR[k, 1, i] * uc[bc, rc, 1] + oR[k, 2, i] * uc[bc, rc, 2]
-                ucd[i] = oR[k, 0, i] * uc[bc, rd, 0] + oR[k, 1, i] * uc[bc, rd, 1] + oR[k, 2, i] * uc[bc, rd, 2]
-        for i in range(3):
-            vr[i] = V[k, i] - ucl[i]
-            vr[3 + i] = V[k, 3 + i]
-            ab[i] = Ab[k, i]
-            ab[3 + i] = Ab[k, 3 + i]
-        ab[0] += w1 * ucl[2] - w2 * ucl[1] - ucd[0]
-        ab[1] += w2 * ucl[0] - w0 * ucl[2] - ucd[1]
-        ab[2] += w0 * ucl[1] - w1 * ucl[0] - ucd[2]
+            ul0 = S[ck] * uc[bc, 0, 0] + S[ck + 3] * uc[bc, 0, 1] + S[ck + 6] * uc[bc, 0, 2]
+            ul1 = S[ck + 1] * uc[bc, 0, 0] + S[ck + 4] * uc[bc, 0, 1] + S[ck + 7] * uc[bc, 0, 2]
+            ul2 = S[ck + 2] * uc[bc, 0, 0] + S[ck + 5] * uc[bc, 0, 1] + S[ck + 8] * uc[bc, 0, 2]
+            ud0 = S[ck] * uc[bc, 1, 0] + S[ck + 3] * uc[bc, 1, 1] + S[ck + 6] * uc[bc, 1, 2]
+            ud1 = S[ck + 1] * uc[bc, 1, 0] + S[ck + 4] * uc[bc, 1, 1] + S[ck + 7] * uc[bc, 1, 2]
+            ud2 = S[ck + 2] * uc[bc, 1, 0] + S[ck + 5] * uc[bc, 1, 1] + S[ck + 8] * uc[bc, 1, 2]
+        S[vr], S[vr + 1], S[vr + 2] = S[vk] - ul0, S[vk + 1] - ul1, S[vk + 2] - ul2
+        S[vr + 3], S[vr + 4], S[vr + 5] = w0, w1, w2
+        for i in range(6):
+            S[ab + i] = S[oA + 6 * k + i]
+        S[ab] += w1 * ul2 - w2 * ul1 - ud0
+        S[ab + 1] += w2 * ul0 - w0 * ul2 - ud1
+        S[ab + 2] += w0 * ul1 - w1 * ul0 - ud2
         if flags & FLAG_ADDED_MASS:
-            _add_JT_A_J(J, k, A, AJ, MA, nc)
-            m = np.zeros(6)
-            _added_mass_wrench(A, ab, vr, munk, w, m)
-            _add_JT_w(J, k, w, hA, nc)
+            _add_JT_A_J(S, oJ, n, k, F, oh, oAJ, oMA, nc)
+            _added_mass_wrench(F, oh, S, ab, vr, munk, w, m)
+            _add_JT_w(S, oJ, n, k, w, ohA, nc)
         if flags & FLAG_DRAG:            # w_D = -(D_l v_r + D_q |v_r| v_r)
             for i in range(6):
                 s = 0.0
                 for j in range(6):
-                    s += Dl[i, j] * vr[j]
-                w[i] = -(s + Dq[i] * abs(vr[i]) * vr[i])
-            _add_JT_w(J, k, w, tD, nc)
+                    s += F[oh + 36 + 6 * i + j] * S[vr + j]
+                S[w + i] = -(s + F[oh + 72 + i] * abs(S[vr + i]) * S[vr + i])
+            _add_JT_w(S, oJ, n, k, w, otD, nc)
         if flags & FLAG_BUOYANCY:        # f_B = R^T (B up) at r_B, up = -g / |g|
             gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
             if gn > 0.0:
-                fb0 = -B * (oR[k, 0, 0] * g0 + oR[k, 1, 0] * g1 + oR[k, 2, 0] * g2) / gn
-                fb1 = -B * (oR[k, 0, 1] * g0 + oR[k, 1, 1] * g1 + oR[k, 2, 1] * g2) / gn
-                fb2 = -B * (oR[k, 0, 2] * g0 + oR[k, 1, 2] * g1 + oR[k, 2, 2] * g2) / gn
-                w[0], w[1], w[2] = fb0, fb1, fb2
-                w[3] = rB1 * fb2 - rB2 * fb1
-                w[4] = rB2 * fb0 - rB0 * fb2
-                w[5] = rB0 * fb1 - rB1 * fb0
-                _add_JT_w(J, k, w, GB, nc)
+                fb0 = -B * (S[ck] * g0 + S[ck + 3] * g1 + S[ck + 6] * g2) / gn
+                fb1 = -B * (S[ck + 1] * g0 + S[ck + 4] * g1 + S[ck + 7] * g2) / gn
+                fb2 = -B * (S[ck + 2] * g0 + S[ck + 5] * g1 + S[ck + 8] * g2) / gn
+                _put_wrench(S, w, fb0, fb1, fb2, rB0, rB1, rB2)
+                _add_JT_w(S, oJ, n, k, w, oGB, nc)
         if (flags & FLAG_FROUDE_KRYLOV) and (uniform or per_point):
-            f0, f1, f2 = rho * Vol * ucd[0], rho * Vol * ucd[1], rho * Vol * ucd[2]
-            w[0], w[1], w[2] = f0, f1, f2
-            w[3] = rB1 * f2 - rB2 * f1
-            w[4] = rB2 * f0 - rB0 * f2
-            w[5] = rB0 * f1 - rB1 * f0
-            _add_JT_w(J, k, w, tFK, nc)
+            _put_wrench(S, w, rho * Vol * ud0, rho * Vol * ud1, rho * Vol * ud2, rB0, rB1, rB2)
+            _add_JT_w(S, oJ, n, k, w, oFK, nc)
 
 
-@njit(cache=True)
-def _cholesky_solve(Mt, rhs, out):
-    """Solve ``Mt x = rhs`` in place by Cholesky (Mt symmetric); False if not positive definite."""
-    n = rhs.shape[0]
-    Lc = np.zeros((n, n))
+@njit(cache=True, error_model="numpy")
+def _cholesky_solve_into(S, oM, orhs, n, out, oq):
+    """Solve ``M x = rhs`` by Cholesky, ``M`` (n, n) symmetric at ``S[oM:]`` (overwritten by its factor),
+    ``rhs`` at ``S[orhs:]``, ``x`` into ``out[oq:oq+n]``; False if ``M`` is not positive definite."""
     for j in range(n):
-        s = Mt[j, j]
+        s = S[oM + j * n + j]
         for k in range(j):
-            s -= Lc[j, k] * Lc[j, k]
+            s -= S[oM + j * n + k] * S[oM + j * n + k]
         if not s > 0.0:
             return False
         d = math.sqrt(s)
-        Lc[j, j] = d
+        S[oM + j * n + j] = d
         for i in range(j + 1, n):
-            s = Mt[i, j]
+            s = S[oM + i * n + j]
             for k in range(j):
-                s -= Lc[i, k] * Lc[j, k]
-            Lc[i, j] = s / d
+                s -= S[oM + i * n + k] * S[oM + j * n + k]
+            S[oM + i * n + j] = s / d
     for i in range(n):
-        s = rhs[i]
+        s = S[orhs + i]
         for k in range(i):
-            s -= Lc[i, k] * out[k]
-        out[i] = s / Lc[i, i]
+            s -= S[oM + i * n + k] * out[oq + k]
+        out[oq + i] = s / S[oM + i * n + i]
     for i in range(n - 1, -1, -1):
-        s = out[i]
+        s = out[oq + i]
         for k in range(i + 1, n):
-            s -= Lc[k, i] * out[k]
-        out[i] = s / Lc[i, i]
+            s -= S[oM + k * n + i] * out[oq + k]
+        out[oq + i] = s / S[oM + i * n + i]
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _fill_nan(out, oo, m):
+    for i in range(m):
+        out[oo + i] = np.nan
+
+
+@njit(cache=True, error_model="numpy")
+def xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, o, out, oo):
+    """:func:`xdot` with the workspace ``S`` at ``o`` and the derivative written into ``out[oo:]``;
+    returns the status."""
+    nb, flags, nq, nu, n, nh = IC[1], IC[3], IC[4], IC[5], IC[6], IC[7]
+    nj = IC[0]
+    motors = (flags & FLAG_MOTORS) != 0
+    nx = x.shape[0]
+    nz = nx - nq - n
+    m = 2 * n + nz
+    for i in range(nx):
+        if not math.isfinite(x[i]):
+            _fill_nan(out, oo, m)
+            return STATUS_BAD_STATE
+    for i in range(nu):
+        if not math.isfinite(u[i]):
+            _fill_nan(out, oo, m)
+            return STATUS_BAD_INPUT
+    for i in range(n):
+        if not math.isfinite(delta[i]):
+            _fill_nan(out, oo, m)
+            return STATUS_BAD_INPUT
+    offs = ws_offsets(IC, o)
+    oMA, ohA, otD, oGB, oFK = offs[6], offs[7], offs[8], offs[9], offs[10]
+    oMt, orhs = offs[14], offs[15]
+    for i in range(n):
+        for j in range(i, n):
+            S[oMt + i * n + j] = Mu[i, j]
+            S[oMt + j * n + i] = Mu[i, j]
+    o_mot = _layout(nj, nb)[7]
+    o_act = _ic_offsets(nj, nu)[4]
+    for i in range(n):
+        S[orhs + i] = -nle[i] - delta[i]
+    for i in range(nu):
+        j = IC[o_act + i]
+        if motors:
+            S[orhs + j] += F[o_mot + 3 * nu + i] * x[nq + n + i]          # tau = K_me I
+        else:
+            umax = F[o_mot + 4 * nu + i]
+            S[orhs + j] += min(max(u[i], -umax), umax)
+    if nb + nh > 0 and (flags & (FLAG_BUOYANCY | FLAG_ADDED_MASS | FLAG_DRAG)) != 0:
+        hydro_into(x[:nq], x[nq:nq + n], F, IC, uc, S, o)
+        for i in range(n):
+            S[orhs + i] += S[oGB + i] + S[otD + i] - S[ohA + i] + S[oFK + i]
+            for j in range(n):
+                S[oMt + i * n + j] += S[oMA + i * n + j]
+    if not _cholesky_solve_into(S, oMt, orhs, n, out, oo + n):
+        _fill_nan(out, oo, m)
+        return STATUS_NOT_PD
+    for i in range(n):
+        out[oo + i] = x[nq + i]
+    if motors:
+        for i in range(nu):
+            out[oo + 2 * n + i] = dc_motor_current_rate(u[i], x[nq + n + i], x[nq + IC[o_act + i]], F[o_mot + i],
+                                                        F[o_mot + nu + i], F[o_mot + 2 * nu + i],
+                                                        F[o_mot + 4 * nu + i])
+    for i in range(m):
+        if not math.isfinite(out[oo + i]):
+            return STATUS_BAD_RESULT
+    return STATUS_OK
+
+
+@njit(cache=True, error_model="numpy")
 def xdot(x, u, Mu, nle, delta, F, IC, uc):
     """Tangent state derivative ``(v, v_dot, z_dot)`` of the plant (docs/model.md §2) and a status code.
 
@@ -634,98 +729,57 @@ def xdot(x, u, Mu, nle, delta, F, IC, uc):
     currents and ``u`` the voltages; without it, ``z`` is empty and ``u`` is the
     joint torque (clipped to ``u_max``). Actuator ``i`` drives velocity ``act_v[i]``.
     """
-    nb, flags, nq, nu, n, nh = IC[1], IC[3], IC[4], IC[5], IC[6], IC[7]
-    nj = IC[0]
-    motors = (flags & FLAG_MOTORS) != 0
-    nx = x.shape[0]
-    nz = nx - nq - n
-    out = np.empty(2 * n + nz)
-    for i in range(nx):
-        if not math.isfinite(x[i]):
-            out[:] = np.nan
-            return out, STATUS_BAD_STATE
-    for i in range(nu):
-        if not math.isfinite(u[i]):
-            out[:] = np.nan
-            return out, STATUS_BAD_INPUT
-    for i in range(n):
-        if not math.isfinite(delta[i]):
-            out[:] = np.nan
-            return out, STATUS_BAD_INPUT
-    Mt = np.empty((n, n))
-    for i in range(n):
-        for j in range(i, n):
-            Mt[i, j] = Mu[i, j]
-            Mt[j, i] = Mu[i, j]
-    rhs = np.empty(n)
-    o_mot = _layout(nj, nb)[7]
-    o_act = _ic_offsets(nj, nu)[4]
-    for i in range(n):
-        rhs[i] = -nle[i] - delta[i]
-    for i in range(nu):
-        j = IC[o_act + i]
-        if motors:
-            rhs[j] += F[o_mot + 3 * nu + i] * x[nq + n + i]          # tau = K_me I
-        else:
-            umax = F[o_mot + 4 * nu + i]
-            rhs[j] += min(max(u[i], -umax), umax)
-    if nb + nh > 0 and (flags & (FLAG_BUOYANCY | FLAG_ADDED_MASS | FLAG_DRAG)) != 0:
-        MA, hA, tD, GB, wD, tFK = hydro_terms(x[:nq], x[nq:nq + n], F, IC, uc)
-        for i in range(n):
-            rhs[i] += GB[i] + tD[i] - hA[i] + tFK[i]
-            for j in range(n):
-                Mt[i, j] += MA[i, j]
-    qdd = np.empty(n)
-    if not _cholesky_solve(Mt, rhs, qdd):
-        out[:] = np.nan
-        return out, STATUS_NOT_PD
-    for i in range(n):
-        out[i] = x[nq + i]
-        out[n + i] = qdd[i]
-    if motors:
-        for i in range(nu):
-            out[2 * n + i] = dc_motor_current_rate(u[i], x[nq + n + i], x[nq + IC[o_act + i]], F[o_mot + i],
-                                                   F[o_mot + nu + i], F[o_mot + 2 * nu + i],
-                                                   F[o_mot + 4 * nu + i])
-    for i in range(out.shape[0]):
-        if not math.isfinite(out[i]):
-            return out, STATUS_BAD_RESULT
-    return out, STATUS_OK
+    n = IC[6]
+    S = np.empty(ws_offsets(IC, 0)[-1])
+    out = np.empty(2 * n + x.shape[0] - IC[4] - n)
+    status = xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, 0, out, 0)
+    return out, status
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def xdot_vehicle_into(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S, o, out, oo):
+    """:func:`xdot_vehicle` with the workspace ``S`` at ``o`` and the derivative written into ``out[oo:]``;
+    returns the status."""
+    nzv = x.shape[0] - i_z
+    k = Bv.shape[1]
+    n = IC[6]
+    for c in range(k):
+        if not math.isfinite(s[c]):
+            _fill_nan(out, oo, 2 * n + x.shape[0] - IC[4] - n)
+            return STATUS_BAD_INPUT
+    odl = ws_offsets(IC, o)[16]
+    for r in range(n):
+        S[odl + r] = delta[r]
+    for r in range(6):
+        acc = 0.0
+        for c in range(k):
+            acc += Bv[r, c] * (x[i_z + c] if nzv > 0 else s[c])
+        S[odl + r] -= acc                                  # Delta is on the left-hand side
+    status = xdot_into(x[:i_z], u, Mu, nle, S[odl:odl + n], F, IC, uc, S, o, out, oo)
+    na = 2 * n + i_z - IC[4] - n
+    for c in range(nzv):
+        r = (s[c] - x[i_z + c]) / tau[c]
+        out[oo + na + c] = r
+        if not math.isfinite(r) and status == STATUS_OK:
+            status = STATUS_BAD_STATE if not math.isfinite(x[i_z + c]) else STATUS_BAD_RESULT
+    return status
+
+
+@njit(cache=True, error_model="numpy")
 def xdot_vehicle(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z):
     """:func:`xdot` of a floating vehicle's model whose vehicle actuation is ``B f`` on the free flyer's
     rows (docs/model.md §8): ``x = (q, v, z_arm, z_vehicle)``, ``u`` the arm's inputs, ``s`` (k,) the
     vehicle actuation's input of the held command (steady thrusts, or the applied body wrench), ``Bv``
     (6, k), ``tau`` the thrust time constants (nz_vehicle,: the thrusts are then the state, lagged by
     ``f' = (s - f) / tau``), ``i_z`` the index of the vehicle's first state in ``x``."""
-    nzv = x.shape[0] - i_z
-    k = Bv.shape[1]
     n = IC[6]
-    d = delta.copy()
-    for c in range(k):
-        if not math.isfinite(s[c]):
-            out = np.full(2 * n + x.shape[0] - IC[4] - n, np.nan)
-            return out, STATUS_BAD_INPUT
-    for r in range(6):
-        acc = 0.0
-        for c in range(k):
-            acc += Bv[r, c] * (x[i_z + c] if nzv > 0 else s[c])
-        d[r] -= acc                                  # Delta is on the left-hand side
-    arm, status = xdot(x[:i_z], u, Mu, nle, d, F, IC, uc)
-    na = arm.shape[0]
-    out = np.empty(na + nzv)
-    for i in range(na):
-        out[i] = arm[i]
-    for c in range(nzv):
-        out[na + c] = (s[c] - x[i_z + c]) / tau[c]
-        if not math.isfinite(out[na + c]) and status == STATUS_OK:
-            status = STATUS_BAD_STATE if not math.isfinite(x[i_z + c]) else STATUS_BAD_RESULT
+    S = np.empty(ws_offsets(IC, 0)[-1])
+    out = np.empty(2 * n + x.shape[0] - IC[4] - n)
+    status = xdot_vehicle_into(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S, 0, out, 0)
     return out, status
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frame_positions(Q, F, IC, joint, p_frame):
     """World positions (N, 3) of a point fixed in a joint frame, for N configurations (N, nq).
 
@@ -735,110 +789,98 @@ def frame_positions(Q, F, IC, joint, p_frame):
     N = Q.shape[0]
     out = np.empty((N, 3))
     zero = np.zeros(IC[6])
+    offs = ws_offsets(IC, 0)
+    S = np.empty(offs[6])
+    cj = offs[0] + 9 * joint
+    pj = offs[1] + 3 * joint
     for s in range(N):
-        oR, op, J, V, Ab = _kin(Q[s], zero, F, IC)
+        kinematics_into(Q[s], zero, F, IC, S, 0)
         for i in range(3):
-            out[s, i] = op[joint, i] + (oR[joint, i, 0] * p_frame[0] + oR[joint, i, 1] * p_frame[1]
-                                        + oR[joint, i, 2] * p_frame[2])
+            out[s, i] = S[pj + i] + (S[cj + 3 * i] * p_frame[0] + S[cj + 3 * i + 1] * p_frame[1]
+                                     + S[cj + 3 * i + 2] * p_frame[2])
     return out
 
 
 # ----------------------------------------------------------------------------- compiled steps
 # A run's buffers live in one float array ``W`` owned by its stepper (uvms_pin.plant.stepper):
 # ``[x (nx) | stage state (nx) | k1..k4 (4 ndx) | |x| bounds (nx) | Delta (nv) | increment (ndx) | F | uc |
-# D | H | Bv | tau | X]``: the plant's constants, the sampled disturbance ``D`` (2 steps + 3, nv) on the
-# half-step grid and the held one ``H`` (steps + 1, nv) (0 rows: none), a vehicle's ``B`` (6, k) and thrust
-# time constants, and the run's stored states ``X`` (steps + 1, nx). ``IC2`` is the plant's ``IC``, then the
-# free flyers' velocity indices, then :data:`RUN_HEADER` integers that locate the parts.
+# D | H | Bv | tau | workspace | X]``: the plant's constants, the sampled disturbance ``D`` (2 steps + 3, nv)
+# on the half-step grid and the held one ``H`` (steps + 1, nv) (0 rows: none), a vehicle's ``B`` (6, k) and
+# thrust time constants, the kernels' workspace (:func:`ws_offsets`) and the run's stored states ``X``
+# (steps + 1, nx). ``IC2`` is the plant's ``IC``, then the free flyers' velocity indices, then
+# :data:`RUN_HEADER` integers that locate the parts (in the order of :func:`run_header`).
 
 #: Status of a step whose new state left its bounds: ``STATUS_OUT_OF_BOUNDS + i`` for entry i.
 STATUS_OUT_OF_BOUNDS = 1000
 #: Integers at the end of ``IC2``.
-RUN_HEADER = 21
+RUN_HEADER = 22
 
 
-@njit(cache=True)
-def run_views(IC2, W):
-    """The parts of a run's buffer: ``(F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx)`` (views, no copies)."""
+@njit(cache=True, error_model="numpy")
+def run_header(IC2):
+    """The integers that locate a run's parts in ``W``: ``(nx, ndx, oF, nF, o_uc, uc's shape (3), oD, nD, oH,
+    nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie, o_ws)``."""
     h = IC2.shape[0] - RUN_HEADER
-    nx, ndx, oF, nF, o_uc = IC2[h], IC2[h + 1], IC2[h + 2], IC2[h + 3], IC2[h + 4]
-    u0, u1, u2 = IC2[h + 5], IC2[h + 6], IC2[h + 7]
-    oD, nD, oH, nH, oB, kB, oT, nT = IC2[h + 8], IC2[h + 9], IC2[h + 10], IC2[h + 11], IC2[h + 12], \
-        IC2[h + 13], IC2[h + 14], IC2[h + 15]
-    i_zv, oX, nX, nIC, nlie = IC2[h + 16], IC2[h + 17], IC2[h + 18], IC2[h + 19], IC2[h + 20]
-    nv = IC2[6]
-    F = W[oF:oF + nF]
-    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
-    D = W[oD:oD + nD * nv].reshape((nD, nv))
-    H = W[oH:oH + nH * nv].reshape((nH, nv))
-    Bv = W[oB:oB + 6 * kB].reshape((6, kB))
-    tau = W[oT:oT + nT]
-    X = W[oX:oX + nX * nx].reshape((nX, nx))
-    lie = IC2[nIC:nIC + nlie]
-    return F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx
+    return (IC2[h], IC2[h + 1], IC2[h + 2], IC2[h + 3], IC2[h + 4], IC2[h + 5], IC2[h + 6], IC2[h + 7],
+            IC2[h + 8], IC2[h + 9], IC2[h + 10], IC2[h + 11], IC2[h + 12], IC2[h + 13], IC2[h + 14],
+            IC2[h + 15], IC2[h + 16], IC2[h + 17], IC2[h + 18], IC2[h + 19], IC2[h + 20], IC2[h + 21])
 
 
-@njit(cache=True)
-def stage_buffers(W, nx, ndx, n):
-    """The step's parts at the head of a run's buffer: ``(x, stage state, offset of k1..k4, bounds, Delta,
-    increment)``."""
-    o_k = 2 * nx
-    o_b = o_k + 4 * ndx
-    return (W[0:nx], W[nx:2 * nx], o_k, W[o_b:o_b + nx], W[o_b + nx:o_b + nx + n],
-            W[o_b + nx + n:o_b + nx + n + ndx])
-
-
-@njit(cache=True)
-def _stage_delta(d, D, H, row, k):
-    n = d.shape[0]
-    if D.shape[0] > 0 and H.shape[0] > 0:
+@njit(cache=True, error_model="numpy")
+def _stage_delta(W, od, n, oD, nD, oH, nH, row, k):
+    """``Delta`` of a stage into ``W[od:od+n]``: the sampled table's row ``row`` plus the held row ``k``."""
+    if nD > 0 and nH > 0:
         for i in range(n):
-            d[i] = D[row, i] + H[k, i]
-    elif D.shape[0] > 0:
+            W[od + i] = W[oD + row * n + i] + W[oH + k * n + i]
+    elif nD > 0:
         for i in range(n):
-            d[i] = D[row, i]
-    elif H.shape[0] > 0:
+            W[od + i] = W[oD + row * n + i]
+    elif nH > 0:
         for i in range(n):
-            d[i] = H[k, i]
+            W[od + i] = W[oH + k * n + i]
     else:
         for i in range(n):
-            d[i] = 0.0
+            W[od + i] = 0.0
 
 
-@njit(cache=True)
-def _accept(x0, xs, bnd, X, row):
-    """Store the candidate ``xs`` as the new state (and row ``row`` of X) if it is within its bounds."""
-    nx = x0.shape[0]
+@njit(cache=True, error_model="numpy")
+def _accept(W, nx, ob, oX, row):
+    """Take the candidate state ``W[nx:2nx]`` as the new state ``W[:nx]`` (and row ``row`` of X) if it is
+    within its bounds."""
     for i in range(nx):
-        if not abs(xs[i]) <= bnd[i]:
+        if not abs(W[nx + i]) <= W[ob + i]:
             return STATUS_OUT_OF_BOUNDS + i
     for i in range(nx):
-        x0[i] = xs[i]
-        X[row, i] = xs[i]
+        W[i] = W[nx + i]
+        W[oX + row * nx + i] = W[nx + i]
     return STATUS_OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def euler_stage(k, dt, u, Mu, nle, IC2, W):
     """The semi-implicit Euler step ``k`` (the arithmetic of
     :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``."""
-    F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
+    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
+     o_ws) = run_header(IC2)
     n = IC2[6]
-    x0, xs, o_k, bnd, d, inc = stage_buffers(W, nx, ndx, n)
-    _stage_delta(d, D, H, 2 * k, k)
-    out, status = xdot(x0, u, Mu, nle, d, F, IC2, uc)
+    o_k = 2 * nx
+    o_b = o_k + 4 * ndx
+    o_d = o_b + nx
+    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k, k)
+    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
+    status = xdot_into(W[0:nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc, W, o_ws, W, o_k)
     if status:
         return status
     for i in range(nx):
-        dx = dt * out[i]
+        dx = dt * W[o_k + i]
         if i < n:
-            dx = dt * (x0[i + n] + dt * out[i + n])
-        xs[i] = x0[i] + dx
-    return _accept(x0, xs, bnd, X, k + 1)
+            dx = dt * (W[i + n] + dt * W[o_k + i + n])
+        W[nx + i] = W[i] + dx
+    return _accept(W, nx, o_b, oX, k + 1)
 
 
 # ----------------------------------------------------------------------------- steps on the manifold
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_config(q, dq, IC, out):
     """``q (+) dq`` (nq,) joint by joint, as ``pinocchio.integrate``: revolute and prismatic joints add,
     a continuous joint turns its ``(cos, sin)`` pair by ``dq``, a free flyer composes its placement with
@@ -862,7 +904,7 @@ def integrate_config(q, dq, IC, out):
             _ff_integrate(q, dq, iq, iv, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ff_integrate(q, dq, iq, iv, out):
     v0, v1, v2 = dq[iv], dq[iv + 1], dq[iv + 2]
     w0, w1, w2 = dq[iv + 3], dq[iv + 4], dq[iv + 5]
@@ -899,7 +941,7 @@ def _ff_integrate(q, dq, iq, iv, out):
     out[iq + 3], out[iq + 4], out[iq + 5], out[iq + 6] = nx_ * f, ny_ * f, nz_ * f, nw_ * f
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dexp_inv_into(k, inc, i):
     """``k[i:i+6] <- k + 1/2 ad_inc k + 1/12 ad_inc^2 k`` (body twists ``[linear; angular]``, docs/model.md §8)."""
     a = np.empty(6)
@@ -919,7 +961,7 @@ def dexp_inv_into(k, inc, i):
         k[i + r] = k[i + r] + 0.5 * a[r] + b[r] / 12.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_state(x0, inc, IC, xs):
     """``xs = x0 (+) inc``: the configuration on its manifold, velocities and actuator states added."""
     nq, nv = IC[4], IC[6]
@@ -928,7 +970,7 @@ def _step_state(x0, inc, IC, xs):
         xs[i] = x0[i] + inc[i - nq + nv]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_stage(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     """Stage ``s`` (0..3) of the RK4 step ``k``: the derivative ``k_s`` at the stage state, then the next
     stage state ``x (+) c dt k_s`` for the caller's Pinocchio calls; after stage 3 the new state
@@ -942,31 +984,42 @@ def rk4_stage(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     :func:`xdot_vehicle`. Returns a status (0: ok; the codes of :func:`xdot`;
     :data:`STATUS_OUT_OF_BOUNDS` + entry).
     """
-    F, uc, D, H, X, Bv, tau, i_zv, lie, nx, ndx = run_views(IC2, W)
+    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
+     o_ws) = run_header(IC2)
     n = IC2[6]
-    x0, xs, o_k, bnd, d, inc = stage_buffers(W, nx, ndx, n)
-    _stage_delta(d, D, H, 2 * k + (s + 1) // 2, k)
-    if Bv.shape[1] > 0:
-        out, status = xdot_vehicle(xs, u, veh_in, Mu, nle, d, F, IC2, uc, Bv, tau, i_zv)
+    o_k = 2 * nx
+    o_b = o_k + 4 * ndx
+    o_d = o_b + nx
+    o_inc = o_d + n
+    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k + (s + 1) // 2, k)
+    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
+    o = o_k + s * ndx
+    if kB > 0:
+        status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc,
+                                   W[oB:oB + 6 * kB].reshape((6, kB)), W[oT:oT + nT], i_zv, W, o_ws, W, o)
     else:
-        out, status = xdot(xs, u, Mu, nle, d, F, IC2, uc)
+        status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc, W, o_ws, W, o)
     if status:
         return status
-    if s > 0:
-        for i in lie:
-            dexp_inv_into(out, inc, i)
-    o = o_k + s * ndx
-    for i in range(ndx):
-        W[o + i] = out[i]
+    if s > 0 and nlie > 0:
+        ks = W[o:o + ndx]
+        inc = W[o_inc:o_inc + ndx]
+        for j in range(nlie):
+            dexp_inv_into(ks, inc, IC2[nIC + j])
     if s < 3:
         c = 0.5 * dt if s < 2 else dt
         for i in range(ndx):
-            inc[i] = c * out[i]
+            W[o_inc + i] = c * W[o + i]
     else:
         c = dt / 6.0
         for i in range(ndx):
-            inc[i] = c * (W[o_k + i] + 2.0 * (W[o_k + ndx + i] + W[o_k + 2 * ndx + i]) + W[o_k + 3 * ndx + i])
-    _step_state(x0, inc, IC2, xs)
+            W[o_inc + i] = c * (W[o_k + i] + 2.0 * (W[o_k + ndx + i] + W[o_k + 2 * ndx + i]) + W[o_k + 3 * ndx + i])
+    nq = IC2[4]
+    if nq == n:                   # revolute and prismatic joints: (+) is addition
+        for i in range(nx):
+            W[nx + i] = W[i] + W[o_inc + i]
+    else:
+        _step_state(W[0:nx], W[o_inc:o_inc + ndx], IC2, W[nx:2 * nx])
     if s < 3:
         return STATUS_OK
-    return _accept(x0, xs, bnd, X, k + 1)
+    return _accept(W, nx, o_b, oX, k + 1)

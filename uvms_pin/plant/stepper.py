@@ -67,7 +67,7 @@ def compiled_stepper(plant, integrator: str, x0: np.ndarray, steps: int, bounds:
 
 class _RunBuffer:
     """The buffer ``W`` of one run and the integer constants ``IC2`` that locate its parts
-    (the layout is :func:`uvms_pin.plant.kernels.run_views`'s)."""
+    (the layout is that of :func:`uvms_pin.plant.kernels.run_header`)."""
 
     def __init__(self, plant, x0, steps, bounds, table, held, vehicle=None):
         layout = plant.layout
@@ -79,7 +79,7 @@ class _RunBuffer:
         lie = np.array(layout.lie_v, dtype=np.int64)
         sizes = [("x", nx), ("xs", nx), ("k", 4 * ndx), ("bounds", nx), ("delta", nv), ("inc", ndx),
                  ("F", F.size), ("uc", uc.size), ("D", D.size), ("H", H.size), ("Bv", Bv.size), ("tau", tau.size),
-                 ("X", (steps + 1) * nx)]
+                 ("ws", K.ws_size(IC)), ("X", (steps + 1) * nx)]
         off, o = {}, 0
         for name, size in sizes:
             off[name] = o
@@ -94,7 +94,8 @@ class _RunBuffer:
         W[off["tau"]:off["tau"] + tau.size] = tau
         W[off["bounds"]:off["bounds"] + nx] = bounds
         hdr = [nx, ndx, off["F"], F.size, off["uc"], *uc.shape, off["D"], D.shape[0], off["H"], H.shape[0],
-               off["Bv"], Bv.shape[1], off["tau"], tau.size, i_zv, off["X"], steps + 1, IC.size, lie.size]
+               off["Bv"], Bv.shape[1], off["tau"], tau.size, i_zv, off["X"], steps + 1, IC.size, lie.size,
+               off["ws"]]
         assert len(hdr) == K.RUN_HEADER
         self.IC2 = np.ascontiguousarray(np.concatenate([IC, lie, np.array(hdr, dtype=np.int64)]))
         self.W = W
