@@ -11,7 +11,7 @@ from uvms_pin.errors import ParameterError
 
 #: Kernels every paper run and every UVMS run call (plant, hydrodynamics, controllers, thrusters).
 EXPECTED = ("uvms_pin.plant.kernels.rk4_stage",
-            "uvms_pin.plant.kernels.hydro_terms", "uvms_pin.control.pd.pd_law", "uvms_pin.control.kernels.cascade_law",
+            "uvms_pin.plant.kernels.hydro_into", "uvms_pin.control.pd.pd_law", "uvms_pin.control.kernels.cascade_law",
             "uvms_pin.control.vehicle_kernels.station_law", "uvms_pin.physics.thrusters.poly_thrusts")
 
 

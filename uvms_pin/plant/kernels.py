@@ -314,19 +314,6 @@ def kinematics_into(q, v, F, IC, S, o):
 
 
 @njit(cache=True, error_model="numpy")
-def kinematics(q, v, F, IC):
-    """:func:`kinematics_into` in a workspace of its own: ``(oR (n, 3, 3), op (n, 3), J (n, 6, nv),
-    V (n, 6), Ab (n, 6))`` (new arrays)."""
-    n, nv = IC[0], IC[6]
-    offs = ws_offsets(IC, 0)
-    S = np.empty(offs[6])
-    kinematics_into(q, v, F, IC, S, 0)
-    oR, op, oJ, oV, oA, oT = offs[:6]
-    return (S[oR:op].copy().reshape((n, 3, 3)), S[op:oJ].copy().reshape((n, 3)),
-            S[oJ:oV].copy().reshape((n, 6, nv)), S[oV:oA].copy().reshape((n, 6)), S[oA:oT].copy().reshape((n, 6)))
-
-
-@njit(cache=True, error_model="numpy")
 def _body_joints(IC):
     n, nb, nu = IC[0], IC[1], IC[5]
     o_bj = _ic_offsets(n, nu)[5]
@@ -338,11 +325,15 @@ def strip_points_world(q, F, IC):
     """World positions (nb, N + 1, 3) of every strip midpoint and (last row) every body centre."""
     n, nb, N = IC[0], IC[1], IC[2]
     o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
-    oR, op, J, V, Ab = kinematics(q, np.zeros(IC[6]), F, IC)
+    offs = ws_offsets(IC, 0)
+    S = np.empty(offs[6])
+    kinematics_into(q, np.zeros(IC[6]), F, IC, S, 0)
     bj = _body_joints(IC)
     out = np.empty((nb, N + 1, 3))
     for b in range(nb):
         k = bj[b]
+        ck = offs[0] + 9 * k
+        pk = offs[1] + 3 * k
         L = F[o_prm + 8 * b]
         for s in range(N + 1):
             sk = (-0.5 * L + (s + 0.5) * L / N) if s < N else 0.0
@@ -351,7 +342,7 @@ def strip_points_world(q, F, IC):
                 out[b, s, i] = pl
             x0, x1, x2 = out[b, s, 0], out[b, s, 1], out[b, s, 2]
             for i in range(3):
-                out[b, s, i] = op[k, i] + oR[k, i, 0] * x0 + oR[k, i, 1] * x1 + oR[k, i, 2] * x2
+                out[b, s, i] = S[pk + i] + S[ck + 3 * i] * x0 + S[ck + 3 * i + 1] * x1 + S[ck + 3 * i + 2] * x2
     return out
 
 
@@ -545,17 +536,17 @@ def hydro_into(q, v, F, IC, uc, S, o):
             S[oMA + c * n + r] = mm
 
 
-@njit(cache=True, error_model="numpy")
-def hydro_terms(q, v, F, IC, uc):
-    """``M_A (nv, nv), h_A (nv,), tau_D (nv,), G_B (nv,)``, drag wrenches (nb, 6), ``tau_FK (nv,)``
-    (:func:`hydro_into` in a workspace of its own; new arrays)."""
-    n, nb = IC[6], IC[1]
+def hydro_terms(q, v, F, IC, uc, S=None):
+    """``M_A (nv, nv), h_A (nv,), tau_D (nv,), G_B (nv,)``, drag wrenches (nb, 6), ``tau_FK (nv,)``:
+    :func:`hydro_into` in the workspace ``S`` (a new one if None), the results copied out."""
+    IC = np.asarray(IC)
+    n, nb = int(IC[6]), int(IC[1])
     offs = ws_offsets(IC, 0)
-    S = np.empty(offs[-1])
+    S = np.empty(offs[-1]) if S is None else S
     hydro_into(q, v, F, IC, uc, S, 0)
     oMA, ohA, otD, oGB, oFK, owD, oAJ = offs[6:13]
-    return (S[oMA:ohA].copy().reshape((n, n)), S[ohA:otD].copy(), S[otD:oGB].copy(), S[oGB:oFK].copy(),
-            S[owD:oAJ].copy().reshape((nb, 6)), S[oFK:owD].copy())
+    return (S[oMA:ohA].reshape(n, n).copy(), S[ohA:otD].copy(), S[otD:oGB].copy(), S[oGB:oFK].copy(),
+            S[owD:oAJ].reshape(nb, 6).copy(), S[oFK:owD].copy())
 
 
 @njit(cache=True, error_model="numpy")
@@ -720,20 +711,18 @@ def xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, o, out, oo):
     return STATUS_OK
 
 
-@njit(cache=True, error_model="numpy")
-def xdot(x, u, Mu, nle, delta, F, IC, uc):
+def xdot(x, u, Mu, nle, delta, F, IC, uc, S=None):
     """Tangent state derivative ``(v, v_dot, z_dot)`` of the plant (docs/model.md §2) and a status code.
 
     ``x = (q (nq), v (nv), z)``; ``Mu`` is CRBA's output (upper triangle is
     read), ``nle = C v + G``. With the motor flag, ``z`` holds the motor
     currents and ``u`` the voltages; without it, ``z`` is empty and ``u`` is the
     joint torque (clipped to ``u_max``). Actuator ``i`` drives velocity ``act_v[i]``.
+    ``S``: the workspace (:func:`ws_size` floats; a new one if None). The derivative is a new array.
     """
-    n = IC[6]
-    S = np.empty(ws_offsets(IC, 0)[-1])
-    out = np.empty(2 * n + x.shape[0] - IC[4] - n)
-    status = xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, 0, out, 0)
-    return out, status
+    S = np.empty(ws_size(IC)) if S is None else S
+    out = np.empty(x.shape[0] - IC[4] + IC[6])
+    return out, xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, 0, out, 0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -765,18 +754,15 @@ def xdot_vehicle_into(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S, o, ou
     return status
 
 
-@njit(cache=True, error_model="numpy")
-def xdot_vehicle(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z):
+def xdot_vehicle(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S=None):
     """:func:`xdot` of a floating vehicle's model whose vehicle actuation is ``B f`` on the free flyer's
     rows (docs/model.md §8): ``x = (q, v, z_arm, z_vehicle)``, ``u`` the arm's inputs, ``s`` (k,) the
     vehicle actuation's input of the held command (steady thrusts, or the applied body wrench), ``Bv``
     (6, k), ``tau`` the thrust time constants (nz_vehicle,: the thrusts are then the state, lagged by
     ``f' = (s - f) / tau``), ``i_z`` the index of the vehicle's first state in ``x``."""
-    n = IC[6]
-    S = np.empty(ws_offsets(IC, 0)[-1])
-    out = np.empty(2 * n + x.shape[0] - IC[4] - n)
-    status = xdot_vehicle_into(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S, 0, out, 0)
-    return out, status
+    S = np.empty(ws_size(IC)) if S is None else S
+    out = np.empty(x.shape[0] - IC[4] + IC[6])
+    return out, xdot_vehicle_into(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S, 0, out, 0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -971,7 +957,7 @@ def _step_state(x0, inc, IC, xs):
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_stage(s, k, dt, u, Mu, nle, IC2, W, veh_in):
+def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
     """Stage ``s`` (0..3) of the RK4 step ``k``: the derivative ``k_s`` at the stage state, then the next
     stage state ``x (+) c dt k_s`` for the caller's Pinocchio calls; after stage 3 the new state
     ``x (+) dt/6 (k1 + 2 (k2 + k3) + k4)`` replaces ``x`` and is stored as row ``k + 1`` of ``X``.
@@ -979,28 +965,52 @@ def rk4_stage(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     The arithmetic of :func:`uvms_pin.sim.integrators.rk4_step`, with ``(+)`` done by
     :func:`integrate_config`: on revolute and prismatic joints plain addition, so the step is
     ``rk4_step``'s bit for bit; RKMK4 on the free flyers (their stage twists corrected by ``dexp^-1`` of
-    the stage increment, docs/model.md §8). A vehicle's actuation (``veh_in``: its kernel input of the
-    held command, empty without one; ``B`` and the time constants in the run's buffer) as
-    :func:`xdot_vehicle`. Returns a status (0: ok; the codes of :func:`xdot`;
+    the stage increment, docs/model.md §8). Returns a status (0: ok; the codes of :func:`xdot`;
     :data:`STATUS_OUT_OF_BOUNDS` + entry).
     """
     (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
      o_ws) = run_header(IC2)
     n = IC2[6]
-    o_k = 2 * nx
-    o_b = o_k + 4 * ndx
-    o_d = o_b + nx
-    o_inc = o_d + n
+    o_d = 2 * nx + 4 * ndx + nx
     _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k + (s + 1) // 2, k)
     uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
-    o = o_k + s * ndx
-    if kB > 0:
-        status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc,
-                                   W[oB:oB + 6 * kB].reshape((6, kB)), W[oT:oT + nT], i_zv, W, o_ws, W, o)
-    else:
-        status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc, W, o_ws, W, o)
+    status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc, W, o_ws, W,
+                       2 * nx + s * ndx)
     if status:
         return status
+    return _rk4_advance(s, k, dt, IC2, W)
+
+
+@njit(cache=True, error_model="numpy")
+def rk4_stage_vehicle(s, k, dt, u, Mu, nle, IC2, W, veh_in):
+    """:func:`rk4_stage` of a floating vehicle's model, its actuation as :func:`xdot_vehicle` (``veh_in``:
+    the vehicle actuation's kernel input of the held command; ``B`` and the time constants in the run's
+    buffer)."""
+    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
+     o_ws) = run_header(IC2)
+    n = IC2[6]
+    o_d = 2 * nx + 4 * ndx + nx
+    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k + (s + 1) // 2, k)
+    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
+    status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc,
+                               W[oB:oB + 6 * kB].reshape((6, kB)), W[oT:oT + nT], i_zv, W, o_ws, W,
+                               2 * nx + s * ndx)
+    if status:
+        return status
+    return _rk4_advance(s, k, dt, IC2, W)
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4_advance(s, k, dt, IC2, W):
+    """After stage ``s``'s derivative ``k_s``: ``dexp^-1`` on the free flyers' twists, the increment, the
+    next stage state; after stage 3 the new state (if within its bounds)."""
+    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
+     o_ws) = run_header(IC2)
+    n = IC2[6]
+    o_k = 2 * nx
+    o_b = o_k + 4 * ndx
+    o_inc = o_b + nx + n
+    o = o_k + s * ndx
     if s > 0 and nlie > 0:
         ks = W[o:o + ndx]
         inc = W[o_inc:o_inc + ndx]
@@ -1014,8 +1024,7 @@ def rk4_stage(s, k, dt, u, Mu, nle, IC2, W, veh_in):
         c = dt / 6.0
         for i in range(ndx):
             W[o_inc + i] = c * (W[o_k + i] + 2.0 * (W[o_k + ndx + i] + W[o_k + 2 * ndx + i]) + W[o_k + 3 * ndx + i])
-    nq = IC2[4]
-    if nq == n:                   # revolute and prismatic joints: (+) is addition
+    if IC2[4] == n:               # revolute and prismatic joints: (+) is addition
         for i in range(nx):
             W[nx + i] = W[i] + W[o_inc + i]
     else:

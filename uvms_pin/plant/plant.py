@@ -38,17 +38,21 @@ from .state import StateLayout
 __all__ = ["Plant"]
 
 class PlantData:
-    """Scratch space of one caller of a :class:`Plant` (Pinocchio ``Data``).
+    """Scratch space of one caller of a :class:`Plant`: Pinocchio's ``Data`` and the compiled kernels'
+    workspace.
 
     Attributes
     ----------
     pin_data : pinocchio.Data
+    workspace : ndarray
+        The kernels' scratch floats (:func:`uvms_pin.plant.kernels.ws_size`).
     """
 
-    __slots__ = ("pin_data",)
+    __slots__ = ("pin_data", "workspace")
 
-    def __init__(self, model: pin.Model):
+    def __init__(self, model: pin.Model, workspace_size: int = 0):
         self.pin_data = model.createData()
+        self.workspace = np.empty(workspace_size)
 
 
 class Plant:
@@ -186,12 +190,12 @@ class Plant:
 
     def create_data(self) -> PlantData:
         """Scratch space for one caller (pass it as ``data=`` to :meth:`derivative`)."""
-        return PlantData(self._model)
+        return PlantData(self._model, self._ws_n)
 
     def _thread_data(self) -> PlantData:
         d = getattr(self._tls, "data", None)
         if d is None:
-            d = self._tls.data = PlantData(self._model)
+            d = self._tls.data = self.create_data()
         return d
 
     # ------------------------------------------------------------------ constants for the kernel
@@ -267,6 +271,7 @@ class Plant:
         motor_flag = K.FLAG_MOTORS if self.actuation.code == ACTUATION_DC else 0
         s(self, "_IC", K.pack_ints(*ints, flags | motor_flag, *joints, **extra))
         s(self, "_IC_direct", K.pack_ints(*ints, flags, *joints, **extra))
+        s(self, "_ws_n", K.ws_size(self._IC))
         uc = np.zeros((max(nb + len(robot.hulls), 1), hm.strips + 2, 3))
         if mode == "uniform_steady":
             uc[0, 0] = cur.at(0.0)
@@ -478,7 +483,10 @@ class Plant:
         q = x[:nq]
         v = x[nq:nq + nv]
         model = self._model
-        pd = (data or self._thread_data()).pin_data
+        data = data or self._thread_data()
+        pd = data.pin_data
+        if data.workspace.shape[0] < self._ws_n:
+            raise ParameterError("data= is not scratch space of this plant; make it with plant.create_data()")
         Mu = pin.crba(model, pd, q)
         nle = pin.nonLinearEffects(model, pd, q, v)
         uc = self._uc if self._static_current else self._current_buffer(q, t)
@@ -486,9 +494,9 @@ class Plant:
         if veh is not None:          # thrusters or a body wrench: on the vehicle's rows, in the same kernel call
             Bv, tau_v = self._vehicle_kernel
             out, status = K.xdot_vehicle(x, u[:self._n_arm_u], veh.kernel_input(u[self._n_arm_u:]), Mu, nle, d,
-                                         self._F, self._IC, uc, Bv, tau_v, nq + nv + self._n_arm_z)
+                                         self._F, self._IC, uc, Bv, tau_v, nq + nv + self._n_arm_z, data.workspace)
         else:
-            out, status = K.xdot(x, u, Mu, nle, d, self._F, self._IC, uc)
+            out, status = K.xdot(x, u, Mu, nle, d, self._F, self._IC, uc, data.workspace)
         if status:
             raise StateError(f"t = {t:.6g} s: {K.STATUS_TEXT[status]}; x = {x}, u = {u}")
         return out
@@ -509,7 +517,7 @@ class Plant:
         x = np.concatenate([q, v])
         # the torque enters as a negative disturbance on every velocity (the actuators' inputs are zero)
         out, status = K.xdot(x, np.zeros(self._n_arm_u), Mu, nle, d - tau, self._F_direct, self._IC_direct,
-                             self._current_buffer(q, t))
+                             self._current_buffer(q, t), self._thread_data().workspace)
         if status:
             raise StateError(f"{K.STATUS_TEXT[status]}; q = {q}, v = {v}, tau = {tau}")
         return out[self.n:2 * self.n]
@@ -536,7 +544,8 @@ class Plant:
         if not ((self.hydro.nb or self.robot.hulls) and self.hydro_params.enabled):
             z = np.zeros(n)
             return HydroTerms(np.zeros((n, n)), z, z.copy(), z.copy(), z.copy())
-        MA, hA, tD, GB, _, tFK = K.hydro_terms(q, v, self._F, self._IC, self._current_buffer(q, t))
+        MA, hA, tD, GB, _, tFK = K.hydro_terms(q, v, self._F, self._IC, self._current_buffer(q, t),
+                                               self._thread_data().workspace)
         return HydroTerms(MA, hA, tD, GB, tFK)
 
     def drag_wrenches(self, q, v, t: float = 0.0) -> np.ndarray:
@@ -545,7 +554,7 @@ class Plant:
         v = np.ascontiguousarray(self.robot.check_v(v))
         if not self.hydro.nb:
             return np.zeros((0, 6))
-        return K.hydro_terms(q, v, self._F, self._IC, self._current_buffer(q, t))[4]
+        return K.hydro_terms(q, v, self._F, self._IC, self._current_buffer(q, t), self._thread_data().workspace)[4]
 
     def mass_matrix(self, q) -> np.ndarray:
         """``M(q) + M_A(q)`` (nv, nv): the total inertia the solver factorizes."""

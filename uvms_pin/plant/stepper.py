@@ -137,15 +137,14 @@ class CompiledStepper:
         self._IC2, self.W, self.X, self.x, self.xs = buf.IC2, buf.W, buf.X, buf.x, buf.xs
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._q, self._v = self.x[:nq], self.x[nq:nq + nv]
-        self._none = np.zeros(0)
         self.step = self._rk4 if integrator == "rk4" else self._euler
 
     def _rk4(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
         crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage
-        m, d, qs, vs, IC2, W, none = self._model, self._pd, self._qs, self._vs, self._IC2, self.W, self._none
+        m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
         for s in range(4):
-            st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, none)
+            st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
             if st:
                 return st
         return 0
@@ -178,16 +177,20 @@ class ManifoldStepper:
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._veh = veh
         self._n_u = layout.nu - (0 if veh is None else veh.nu)
-        self._none = np.zeros(0)
 
     def step(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
-        crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage
+        crba, nle = pin.crba, pin.nonLinearEffects
         m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
         if self._veh is None:
-            ua, vin = u, self._none
-        else:
-            ua, vin = u[:self._n_u], self._veh.kernel_input(u[self._n_u:])
+            stage = K.rk4_stage
+            for s in range(4):
+                st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+                if st:
+                    return st
+            return 0
+        stage = K.rk4_stage_vehicle
+        ua, vin = u[:self._n_u], self._veh.kernel_input(u[self._n_u:])
         for s in range(4):
             st = stage(s, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin)
             if st:
