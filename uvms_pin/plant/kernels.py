@@ -957,6 +957,18 @@ def _step_state(x0, inc, IC, xs):
 
 
 @njit(cache=True, error_model="numpy")
+def _stage_inputs(s, k, IC2, W):
+    """Stage ``s`` of step ``k``: its ``Delta`` written into the buffer; ``(nx, ndx, nv, offset of Delta,
+    offset of the workspace, F, uc)``."""
+    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
+     o_ws) = run_header(IC2)
+    n = IC2[6]
+    o_d = 2 * nx + 4 * ndx + nx
+    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k + (s + 1) // 2, k)
+    return nx, ndx, n, o_d, o_ws, W[oF:oF + nF], W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
+
+
+@njit(cache=True, error_model="numpy")
 def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
     """Stage ``s`` (0..3) of the RK4 step ``k``: the derivative ``k_s`` at the stage state, then the next
     stage state ``x (+) c dt k_s`` for the caller's Pinocchio calls; after stage 3 the new state
@@ -968,14 +980,8 @@ def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
     the stage increment, docs/model.md §8). Returns a status (0: ok; the codes of :func:`xdot`;
     :data:`STATUS_OUT_OF_BOUNDS` + entry).
     """
-    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
-     o_ws) = run_header(IC2)
-    n = IC2[6]
-    o_d = 2 * nx + 4 * ndx + nx
-    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k + (s + 1) // 2, k)
-    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
-    status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc, W, o_ws, W,
-                       2 * nx + s * ndx)
+    nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
+    status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], F, IC2, uc, W, o_ws, W, 2 * nx + s * ndx)
     if status:
         return status
     return _rk4_advance(s, k, dt, IC2, W)
@@ -986,13 +992,9 @@ def rk4_stage_vehicle(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     """:func:`rk4_stage` of a floating vehicle's model, its actuation as :func:`xdot_vehicle` (``veh_in``:
     the vehicle actuation's kernel input of the held command; ``B`` and the time constants in the run's
     buffer)."""
-    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
-     o_ws) = run_header(IC2)
-    n = IC2[6]
-    o_d = 2 * nx + 4 * ndx + nx
-    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k + (s + 1) // 2, k)
-    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
-    status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc,
+    nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
+    oB, kB, oT, nT, i_zv = run_header(IC2)[12:17]
+    status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], F, IC2, uc,
                                W[oB:oB + 6 * kB].reshape((6, kB)), W[oT:oT + nT], i_zv, W, o_ws, W,
                                2 * nx + s * ndx)
     if status:
