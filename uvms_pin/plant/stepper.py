@@ -137,17 +137,17 @@ class CompiledStepper:
         self._IC2, self.W, self.X, self.x, self.xs = buf.IC2, buf.W, buf.X, buf.x, buf.xs
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._q, self._v = self.x[:nq], self.x[nq:nq + nv]
+        self._args = (self._model, self._pd, self._qs, self._vs, self._IC2, self.W)
         self.step = self._rk4 if integrator == "rk4" else self._euler
 
     def _rk4(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
         crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage
-        m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
-        for s in range(4):
-            st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-            if st:
-                return st
-        return 0
+        m, d, qs, vs, IC2, W = self._args
+        return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+                or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+                or stage(2, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+                or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W))
 
     def _euler(self, k: int, dt: float, u: np.ndarray) -> int:
         m, d, q, v = self._model, self._pd, self._q, self._v
