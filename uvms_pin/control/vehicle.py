@@ -336,6 +336,7 @@ class StationKeeping(ControllerBase):
                                  f"{layout.nv}; build the nominal from the same floating robot")
         self.nominal, self.robot = nominal, robot
         self._data = robot.model.createData()
+        self._model, self._buoyancy = robot.model, nominal.buoyancy_forces
         dry = robot.with_gravity((0.0, 0.0, 0.0))     # weights are compensated once, in g_hat
         self._ff_model, self._ff_data = dry.model, dry.model.createData()
         pose = pin.neutral(robot.model) if self._pose_arg is None else self._pose_arg
@@ -439,8 +440,9 @@ class StationKeeping(ControllerBase):
         q_d, v_d, a_d = ref
         w_ff = self.feedforward_wrench(q, v, a_d[self._arm]) if self.feedforward else self._zero6
         f, u, xi, e, w = np.empty(self.nu), np.empty(self.nu), np.empty(6), np.empty(6), np.empty(6)
-        s = station_law(q, v, q_d, v_d, state.integral, self.restoring(q), w_ff, self._P, float(period), f, u, xi,
-                        e, w)
+        G = pin.computeGeneralizedGravity(self._model, self._data, q)      # g_hat = G - G_B: restoring_wrench
+        s = station_law(q, v, q_d, v_d, state.integral, G, self._buoyancy(q), w_ff, self._P, float(period), f, u,
+                        xi, e, w)
         if s < 0.0:
             raise StateError(f"{self.label}: non-finite desired wrench {w} (check meas and ref)")
         if self.allocator is None:

@@ -103,12 +103,13 @@ def pack_station(Kp, Ki, Kd, integral_limit, freeze: bool, pinv=None, f_min=None
 
 
 @njit(cache=True)
-def station_law(q, v, q_d, v_d, xi, g_hat, w_ff, P, period, f, u, xi_new, e, w):
+def station_law(q, v, q_d, v_d, xi, G, G_B, w_ff, P, period, f, u, xi_new, e, w):
     """One step of station keeping (docs/model.md §10); returns the allocation scale ``s`` (-1: non-finite
     wrench).
 
     ``w = K_p e + K_i xi + K_d (v_d - v) + g_hat + w_ff`` on the vehicle's rows (6,), ``e`` the pose error,
-    ``g_hat`` (6,) the restoring compensation (:func:`uvms_pin.control.vehicle.restoring_wrench`);
+    ``g_hat = G - G_B`` (6,) the restoring compensation (:func:`uvms_pin.control.vehicle.restoring_wrench`)
+    from the generalized gravity ``G`` and buoyancy ``G_B`` (nv,) of the nominal;
     with thrusters (``n_t > 0`` in ``P``) ``f = s B^+ w`` with the largest ``s`` in [0, 1] that keeps
     every thrust within its limits (clipped to absorb the last rounding), else ``f = w``; the integral
     ``xi + T e`` clamped to ``xi_max`` (held when saturated and ``freeze``). With packed curves, ``u`` gets
@@ -116,7 +117,7 @@ def station_law(q, v, q_d, v_d, xi, g_hat, w_ff, P, period, f, u, xi_new, e, w):
     """
     pose_error_into(q[:7], q_d[:7], e)
     for i in range(6):
-        w[i] = P[i] * e[i] + P[6 + i] * xi[i] + P[12 + i] * (v_d[i] - v[i]) + g_hat[i] + w_ff[i]
+        w[i] = P[i] * e[i] + P[6 + i] * xi[i] + P[12 + i] * (v_d[i] - v[i]) + (G[i] - G_B[i]) + w_ff[i]
         if not math.isfinite(w[i]):
             return -1.0
     freeze = P[24] != 0.0
