@@ -17,6 +17,7 @@ models beside :class:`~uvms_pin.physics.actuation.DCMotors`.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -356,7 +357,17 @@ def as_curve(curve):
     curve : ThrustCurve, PowerThrustCurve, any object with ``thrust``, ``command`` and ``limits``,
         or a sequence of coefficients (N, highest power first).
     """
-    return curve if _is_curve(curve) else ThrustCurve(tuple(curve) if _is_number_sequence(curve) else curve)
+    if _is_curve(curve):
+        return curve
+    if _is_number_sequence(curve):
+        return _polynomial_curve(tuple(float(a) for a in curve))
+    return ThrustCurve(curve)
+
+
+@functools.lru_cache(maxsize=256)
+def _polynomial_curve(coefficients: tuple) -> "ThrustCurve":
+    """One immutable :class:`ThrustCurve` per coefficient tuple (its monotone range is found once)."""
+    return ThrustCurve(coefficients)
 
 
 def thrust(curve, c) -> np.ndarray:
