@@ -5,7 +5,9 @@
 
 Each round runs every contender once over ``--duration`` simulated seconds at the scenario's
 dt (1 ms) and divides its wall time by the number of steps; the table gives the median and the
-minimum over the rounds (us per step).
+minimum over the rounds (us per step). A uvms_pin ``simulate`` call's own set-up (binding the
+controller, the disturbance and reference tables, building the results), measured by one-step runs
+before the rounds, is subtracted from its rounds and printed apart.
 
 Fixed arm (the packaged URDF of the paper, MuJoCo's own URDF import):
 - MuJoCo Euler / RK4 (mjINT_RK4) stepped by a Python PD loop (``qfrc_applied`` from a numpy PD law),
@@ -47,11 +49,26 @@ SCENARIOS = ROOT / "examples" / "scenarios"
 NOTE = "MuJoCo: no water, no motors (the rigid body driven by joint forces); contacts and limits off"
 
 
-def per_step(fn, steps: int) -> float:
-    """Wall time of ``fn()`` per step (us)."""
+def per_step(fn, steps: int, setup: float = 0.0) -> float:
+    """Wall time of ``fn()`` per step (us), less ``setup`` seconds (a run's own set-up, measured apart)."""
     t0 = time.perf_counter()
     fn()
-    return (time.perf_counter() - t0) / steps * 1e6
+    return (time.perf_counter() - t0 - setup) / steps * 1e6
+
+
+class SimRun:
+    """A ``simulate`` call of one contender; ``setup`` (s) is the median wall time of a one-step run of the same
+    plant, controller and reference (binding, tables, the results), subtracted from each round's figure so that
+    the table gives the cost of a step; the set-up is printed apart."""
+
+    def __init__(self, plant, ctrl, ref, kw):
+        self.call = lambda: up.simulate(plant, ctrl, ref, **kw)
+        one = {**kw, "duration": kw["dt"]}
+        up.simulate(plant, ctrl, ref, **kw)                    # compile / warm
+        self.setup = statistics.median(per_step(lambda: up.simulate(plant, ctrl, ref, **one), 1) for _ in range(7)) / 1e6
+
+    def __call__(self):
+        return self.call()
 
 
 # ---------------------------------------------------------------------------------------------- MuJoCo
@@ -136,10 +153,6 @@ def floor_and_derivatives(plant, res) -> dict:
     return {"Pinocchio floor 4 x (crba + nle)": floor, "4 plant derivatives": four}
 
 
-def sim_contender(plant, ctrl, ref, kw):
-    return lambda: up.simulate(plant, ctrl, ref, **kw)
-
-
 def arm_contenders(duration: float) -> tuple[dict, dict, int]:
     spec = load_spec(SCENARIOS / "paper.toml")
     built = build(spec)
@@ -151,13 +164,10 @@ def arm_contenders(duration: float) -> tuple[dict, dict, int]:
     arm = up.load_arm()
     rigid = up.Plant(arm, actuation=up.DirectTorque(), hydro=up.HydroParams.dry())
     ctrl_rigid = up.PDController(Kp=300.0, Kd=300.0)
-    c = {"uvms_pin rigid: dry, torque, PD": sim_contender(rigid, ctrl_rigid, ref, {"duration": duration, "dt": dt})}
+    c = {"uvms_pin rigid: dry, torque, PD": SimRun(rigid, ctrl_rigid, ref, {"duration": duration, "dt": dt})}
     for label, ctrl in built.controllers.items():
-        c[f"uvms_pin full loop: {label}"] = sim_contender(built.plant, ctrl, ref, kw)
-    for fn in c.values():
-        fn()                                                    # compile / warm
-    one = sim_contender(built.plant, built.controllers["NN-NFTSM"], ref, {**kw, "duration": dt})
-    setup = statistics.median(per_step(one, 1) for _ in range(5)) / 1e3
+        c[f"uvms_pin full loop: {label}"] = SimRun(built.plant, ctrl, ref, kw)
+    setup = c["uvms_pin full loop: NN-NFTSM"].setup * 1e3
     res = up.simulate(built.plant, built.controllers["NN-NFTSM"], ref, **kw)
     extra = floor_and_derivatives(built.plant, res)
     gains = (np.full(3, 300.0), np.full(3, 300.0))
@@ -165,8 +175,9 @@ def arm_contenders(duration: float) -> tuple[dict, dict, int]:
                            lambda k, q: (Qd[k] - q, Vd[k]), gains, np.zeros(3), steps)
     dM, dB = check_same_dynamics(arm_from_urdf(up.default_urdf_path(), dt), arm.model)
     info = {"title": f"Fixed 3-link arm (packaged URDF), RK4 unless named, dt = {dt * 1e3:g} ms, {duration:g} s runs",
-            "check": f"MuJoCo's URDF import vs Pinocchio: |dM| <= {dM:.1e}, |d bias| <= {dB:.1e}; a uvms_pin "
-                     f"simulate() call's set-up ({setup:.1f} ms, one-step run) is in its per-step figures",
+            "check": f"MuJoCo's URDF import vs Pinocchio: |dM| <= {dM:.1e}, |d bias| <= {dB:.1e}; uvms_pin's "
+                     f"figures are per step, without the set-up of its simulate() call ({setup:.2f} ms a run, "
+                     "measured by one-step runs)",
             "base": "MuJoCo RK4 + Python PD", "loop": "uvms_pin full loop: NN-NFTSM"}
     return {**mj, **c, **extra}, info, steps
 
@@ -178,8 +189,8 @@ def uvms_contenders(duration: float) -> tuple[dict, dict, int]:
     dt = kw["dt"]
     steps = int(round(duration / dt))
     plant, ref = built.plant, built.reference
-    c = {"uvms_pin UVMS: station keeping + NN-NFTSM": sim_contender(plant, built.controllers["NN-NFTSM"], ref, kw)}
-    c["uvms_pin UVMS: station keeping + NN-NFTSM"]()
+    c = {"uvms_pin UVMS: station keeping + NN-NFTSM": SimRun(plant, built.controllers["NN-NFTSM"], ref, kw)}
+    setup = c["uvms_pin UVMS: station keeping + NN-NFTSM"].setup * 1e3
     res = up.simulate(plant, built.controllers["NN-NFTSM"], ref, **kw)
     extra = floor_and_derivatives(plant, res)
     model = plant.robot.model
@@ -204,7 +215,7 @@ def uvms_contenders(duration: float) -> tuple[dict, dict, int]:
     info = {"title": f"Floating UVMS (RexROV-class vehicle + arm, nv = {model.nv}), RK4/RKMK4, dt = {dt * 1e3:g} ms, "
                      f"{duration:g} s runs",
             "check": f"MuJoCo free joint + arm (MJCF from Pinocchio's inertias) vs Pinocchio: |dM| <= {dM:.1e}, "
-                     f"|d gravity| <= {dB:.1e}",
+                     f"|d gravity| <= {dB:.1e}; uvms_pin's figure without its set-up ({setup:.2f} ms a run)",
             "base": "MuJoCo RK4 + Python PD", "loop": "uvms_pin UVMS: station keeping + NN-NFTSM"}
     return {**mj, **c, **extra}, info, steps
 
@@ -216,7 +227,8 @@ def interleaved(contenders: dict, steps: int, rounds: int) -> dict:
     names = list(contenders)
     for r in range(rounds):
         for name in names[r % len(names):] + names[:r % len(names)]:
-            times[name].append(per_step(contenders[name], steps))
+            fn = contenders[name]
+            times[name].append(per_step(fn, steps, getattr(fn, "setup", 0.0)))
     return times
 
 
