@@ -34,11 +34,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError, StateError
-from .kernels import all_finite_values
+from .kernels import RUN_HEADER, all_finite_values, run_hold, run_layout
 
 __all__ = ["Controller", "BoundController", "ControllerBase", "Measurement", "all_finite", "JointGeometry", "PDState",
            "NNState", "NO_ERROR", "check_measurement", "check_reference", "check_period", "check_size",
-           "declared_size", "gain_vector", "gain_scalar", "listed"]
+           "declared_size", "gain_vector", "gain_scalar", "listed", "RunLoop"]
 
 
 class Measurement(NamedTuple):
@@ -154,6 +154,101 @@ class NNState(NamedTuple):
 
     W1_hat: np.ndarray
     W2_hat: np.ndarray
+
+
+class RunLoop:
+    """A bound controller's control step compiled for one run of the simulator (its fast path).
+
+    :func:`~uvms_pin.sim.simulate.simulate` asks a bound controller for one with
+    ``bound.run_loop(state, x, (Q_d, V_d, A_d), period, steps)`` when the plant has a compiled
+    stepper whose state ``x`` it overwrites in place and the drive has no limits; a controller
+    without ``run_loop`` (or one that returns None) runs through :meth:`BoundController.update_trusted`.
+    The run owns one float buffer (a copy of the law's constants, the state, the reference, the
+    records), so that each control step is one or two compiled calls with a few arguments; its
+    results are those of the ``update_trusted`` loop, bit for bit.
+
+    Parameters
+    ----------
+    constants : ndarray
+        The law's constant parameters (copied into the buffer).
+    state : sequence of ndarray
+        The initial state's arrays (copied; the buffer's copy is advanced in place).
+    nu : int
+        Size of the command.
+    signal_names : tuple of str
+        The names of ``signals(state)``, in order (the columns of ``S``).
+    reference : tuple of 3 ndarray
+        ``(Q_d (steps + 1, nq), V_d (steps + 1, nv), A_d (steps + 1, nv))`` (copied).
+    period : float
+        Control period (s).
+    steps : int
+        Steps of the run.
+
+    Attributes
+    ----------
+    buffer : ndarray
+        The run buffer (layout: :func:`~uvms_pin.control.kernels.run_layout`).
+    u : ndarray (nu,)
+        The command held since the last control instant (a view of the buffer, passed to the stepper).
+    U, U_cmd : ndarray (steps + 1, nu)
+        Applied and commanded inputs per row (views; NaN until written).
+    S : ndarray (steps + 1, ns)
+        The signals after each row's update (views; zeros until written).
+    state : tuple of ndarray
+        Views of the state in the buffer.
+    update : callable ``k -> int``
+        The control step at row ``k`` (set by the controller): 0 ok, else a code for :meth:`error`.
+    """
+
+    def __init__(self, constants, state, nu: int, signal_names, reference, period: float, steps: int):
+        Q_d, V_d, A_d = (np.asarray(r, dtype=np.float64) for r in reference)
+        nq, nv = Q_d.shape[1], V_d.shape[1]
+        constants = np.asarray(constants, dtype=np.float64).ravel()
+        state = [np.asarray(a, dtype=np.float64) for a in state]
+        n_state = sum(a.size for a in state)
+        self.signal_names = tuple(signal_names)
+        ns, rows = len(self.signal_names), steps + 1
+        header, size = run_layout(nq, nv, nu, ns, constants.size, n_state, steps, float(period))
+        buf = np.empty(size)
+        buf[:RUN_HEADER] = header
+        o = iter(int(h) for h in header[4:11])
+        o_const, o_state, o_u, o_ref, o_rec, o_cmd, o_sig = o
+        buf[o_const:o_state] = constants
+        self.state, o = [], o_state
+        for a in state:
+            view = buf[o:o + a.size].reshape(a.shape)
+            view[...] = a
+            self.state.append(view)
+            o += a.size
+        self.state = tuple(self.state)
+        self.u = buf[o_u:o_u + nu]
+        self.u[:] = 0.0
+        ref = buf[o_ref:o_rec].reshape(rows, nq + 2 * nv)
+        ref[:, :nq], ref[:, nq:nq + nv], ref[:, nq + nv:] = Q_d, V_d, A_d
+        self.U = buf[o_rec:o_cmd].reshape(rows, nu)
+        self.U_cmd = buf[o_cmd:o_sig].reshape(rows, nu)
+        self.S = buf[o_sig:].reshape(rows, ns)
+        self.U[:] = np.nan
+        self.U_cmd[:] = np.nan
+        self.S[:] = 0.0
+        self.buffer = buf
+        self.update = None
+        self._messages = {}
+
+    def hold(self, k: int):
+        """Row ``k`` of ``U``, ``U_cmd``, ``S`` := row ``k - 1`` (a step between control instants)."""
+        run_hold(self.buffer, k)
+
+    def on_error(self, messages: dict):
+        """Set the failure texts: ``{code: message}`` (the code ``update`` returns)."""
+        self._messages = dict(messages)
+
+    def error(self, code: int) -> StateError:
+        """The :class:`StateError` of a non-zero code of :attr:`update` (what ``update_trusted`` raises)."""
+        msg = self._messages.get(code)
+        if callable(msg):
+            msg = msg()
+        return StateError(msg if msg is not None else f"the controller failed with status {code}")
 
 
 # -- configuration geometry -----------------------------------------------------------------------

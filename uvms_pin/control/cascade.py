@@ -31,10 +31,10 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, StateError
-from .base import NO_ERROR, ControllerBase, NNState, check_size, declared_size, listed
+from .base import NO_ERROR, ControllerBase, NNState, RunLoop, check_size, declared_size, listed
 from .gains import CascadeGains, MotorConstants, gains_from_keywords
 from .kernels import (P_ROWS, SIGNALS, STATUS_NAMES, SURFACE_LINEAR, SURFACE_NFTSM, cascade_law,
-                      frobenius_norms, pack_params)
+                      cascade_run_step, frobenius_norms, pack_params)
 from .nominal import FullNominal, NoNominal, RigidNominal
 from .rbf import RBFGrid, RBFLayer
 from .surfaces import linear_terms, nftsm_terms
@@ -326,6 +326,42 @@ class CascadeNNController(ControllerBase):
         if status:
             raise StateError(f"{self.label}: non-finite entries in {STATUS_NAMES[status]}")
         return u, NNState(W1n, W2n)
+
+    def run_loop(self, state, x, reference, period, steps):
+        """The simulator's fast path: :meth:`update_trusted` for one run, compiled (:class:`RunLoop`).
+
+        Parameters
+        ----------
+        state : NNState
+            The state at t = 0 (copied).
+        x : ndarray (nq + nv + nz,)
+            The measured state ``[q, v, z]``, overwritten in place by the stepper before each update.
+        reference : tuple of 3 ndarray
+            ``(Q_d, V_d, A_d)`` of the run, each (steps + 1, n).
+        period : float
+            Control period T (s).
+        steps : int
+
+        Returns
+        -------
+        RunLoop or None
+            None when the joints are not all revolute or prismatic or the nominal model is a user's
+            (then the simulator calls :meth:`update_trusted`).
+        """
+        if not (self.geometry.euclidean and self._trusted_nominal):
+            return None
+        run = RunLoop(self._params, state, self.n, ("w1_norm", "w2_norm"), reference, period, steps)
+        buf, terms, law = run.buffer, self._terms, cascade_run_step
+        L = self.layout
+        q, v = x[:L.nq], x[L.nq:L.nq + L.nv]
+
+        def update(k):
+            M, C, g = terms(q, v)
+            return law(buf, x, M, C, g, k)
+
+        run.update = update
+        run.on_error({code: f"{self.label}: non-finite entries in {text}" for code, text in STATUS_NAMES.items()})
+        return run
 
     def _check_state(self, state):
         try:

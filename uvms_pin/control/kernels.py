@@ -22,7 +22,8 @@ from .rbf import gaussian_rbf
 from .surfaces import linear_terms, nftsm_terms
 
 __all__ = ["SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "STATUS_NAMES", "P_ROWS", "cascade_law",
-           "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values"]
+           "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values", "RUN_HEADER",
+           "run_layout", "run_measurement", "run_constants", "run_held", "run_record", "run_hold", "cascade_run_step"]
 
 #: Signals an RBF input can be built from, each (n,), in the order of the kernel's stack
 #: (``q`` and ``q_d`` in tangent coordinates ``difference(neutral, q)``; ``I`` is the motor current ``z``).
@@ -227,4 +228,102 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
                 W2n[k, i] = decay * W2[k, i] + gain * (h2[k] * eta[i])
     if not (all_finite_values(u) and all_finite_values(W1n) and all_finite_values(W2n)):
         return 5
+    return 0
+
+
+# -- the run buffer of a controller's compiled loop (uvms_pin.control.base.RunLoop) -----------------
+# One float array per run: this header, the law's constants, its state (e.g. W1_hat then W2_hat,
+# updated in place), the held command u (nu,), the reference rows [q_d, v_d, a_d] (steps + 1, nq + 2 nv)
+# and the records U, U_cmd (steps + 1, nu) and S (steps + 1, ns). Offsets are stored as floats (exact).
+_R_NQ, _R_NV, _R_NU, _R_NS, _R_CONST, _R_STATE, _R_U, _R_REF, _R_UREC, _R_UCMD, _R_SREC, _R_T = range(12)
+#: Entries of the run buffer's header.
+RUN_HEADER = 12
+
+
+def run_layout(nq, nv, nu, ns, n_const, n_state, steps, period):
+    """``(header (RUN_HEADER,), total size)`` of a run buffer (the layout in the comment above)."""
+    rows = steps + 1
+    sizes = (n_const, n_state, nu, rows * (nq + 2 * nv), rows * nu, rows * nu, rows * ns)
+    offsets, o = [], RUN_HEADER
+    for size in sizes:
+        offsets.append(o)
+        o += size
+    header = np.array([nq, nv, nu, ns, *offsets, period], dtype=np.float64)
+    return header, o
+
+
+@numba.njit(cache=True)
+def run_measurement(buf, x, k):
+    """``(q, v, z, q_d, v_d, a_d)``: views of the measured state ``x = [q, v, z]`` and of reference row ``k``."""
+    nq = int(buf[_R_NQ])
+    nv = int(buf[_R_NV])
+    o = int(buf[_R_REF]) + k * (nq + 2 * nv)
+    return (x[0:nq], x[nq:nq + nv], x[nq + nv:], buf[o:o + nq], buf[o + nq:o + nq + nv],
+            buf[o + nq + nv:o + nq + 2 * nv])
+
+
+@numba.njit(cache=True)
+def run_constants(buf):
+    """The law's constants in a run buffer (a view)."""
+    return buf[int(buf[_R_CONST]):int(buf[_R_STATE])]
+
+
+@numba.njit(cache=True)
+def run_held(buf):
+    """The held command ``u`` (nu,) in a run buffer (a view)."""
+    o = int(buf[_R_U])
+    return buf[o:o + int(buf[_R_NU])]
+
+
+@numba.njit(cache=True)
+def run_record(buf, k, u):
+    """Store the command ``u`` as the held input and as row ``k`` of ``U`` and ``U_cmd`` (no drive limits)."""
+    nu = int(buf[_R_NU])
+    o_u = int(buf[_R_U])
+    o_rec = int(buf[_R_UREC]) + k * nu
+    o_cmd = int(buf[_R_UCMD]) + k * nu
+    for i in range(nu):
+        buf[o_u + i] = u[i]
+        buf[o_rec + i] = u[i]
+        buf[o_cmd + i] = u[i]
+
+
+@numba.njit(cache=True)
+def run_hold(buf, k):
+    """Rows ``k`` of ``U``, ``U_cmd`` and ``S`` := rows ``k - 1`` (between control instants the input is held)."""
+    nu = int(buf[_R_NU])
+    ns = int(buf[_R_NS])
+    for o, w in ((int(buf[_R_UREC]), nu), (int(buf[_R_UCMD]), nu), (int(buf[_R_SREC]), ns)):
+        for i in range(w):
+            buf[o + k * w + i] = buf[o + (k - 1) * w + i]
+
+
+@numba.njit(cache=True)
+def cascade_run_step(buf, x, M, C, g, k):
+    """One control step of :func:`cascade_law` in a run buffer, at row ``k`` (revolute/prismatic joints).
+
+    Reads the measurement from ``x = [q, v, z]`` and the reference from row ``k``, advances the
+    weights in place (the law reads every old weight before it writes it), stores the command
+    and the weight norms (the signals ``w1_norm``, ``w2_norm``) as row ``k``; the same arithmetic
+    as :meth:`~uvms_pin.control.cascade.CascadeNNController.update_trusted`, bit for bit.
+
+    Returns :func:`cascade_law`'s status (on a non-zero status row ``k`` is not written).
+    """
+    q, v, z, q_d, v_d, a_d = run_measurement(buf, x, k)
+    n = q_d.shape[0]
+    params = run_constants(buf)
+    p1 = int(params[_H_P1])
+    p2 = int(params[_H_P2])
+    o = int(buf[_R_STATE])
+    W1 = buf[o:o + p1 * n].reshape((p1, n))
+    W2 = buf[o + p1 * n:o + (p1 + p2) * n].reshape((p2, n))
+    u = np.empty(n)
+    status = cascade_law(q, v, z, q_d, v_d, a_d, buf[0:0], M, C, g, W1, W2, params, buf[_R_T], u, W1, W2)
+    if status:
+        return status
+    run_record(buf, k, u)
+    n1, n2 = frobenius_norms(W1, W2)
+    o = int(buf[_R_SREC]) + 2 * k
+    buf[o] = n1
+    buf[o + 1] = n2
     return 0

@@ -13,10 +13,11 @@ import numba
 import numpy as np
 
 from ..errors import ParameterError, StateError
-from .base import NO_ERROR, ControllerBase, PDState, check_size, declared_size, listed
+from .base import NO_ERROR, ControllerBase, PDState, RunLoop, check_size, declared_size, listed
 from .gains import PDGains, gains_from_keywords
+from .kernels import all_finite_values, run_constants, run_held, run_measurement, run_record
 
-__all__ = ["PDController", "pd_law"]
+__all__ = ["PDController", "pd_law", "pd_run_step"]
 
 
 @numba.njit(cache=True)
@@ -41,6 +42,25 @@ def pd_law(q, v, z, q_d, v_d, e, K):
         for i in range(n):
             u[i] = K[0, i] * e[i] + K[1, i] * (v_d[i] - v[i])
     return u, 0
+
+
+@numba.njit(cache=True)
+def pd_run_step(buf, x, k):
+    """One control step of :func:`pd_law` in a run buffer at row ``k`` (revolute/prismatic joints).
+
+    The gains ``K`` (2, n) are the buffer's constants. Returns pd_law's status, or 3 when the
+    command is not finite (its value is then the buffer's held ``u``); row ``k`` is written on 0.
+    """
+    q, v, z, q_d, v_d, _ = run_measurement(buf, x, k)
+    n = v.shape[0]
+    u, status = pd_law(q, v, z, q_d, v_d, buf[0:0], run_constants(buf).reshape((2, n)))
+    if status:
+        return status
+    if not all_finite_values(u):
+        run_held(buf)[:] = u
+        return 3
+    run_record(buf, k, u)
+    return 0
 
 
 @numba.njit(cache=True)
@@ -142,6 +162,22 @@ class PDController(ControllerBase):
         if status:
             raise StateError("PD: non-finite entries in " + ("meas" if status == 1 else "ref"))
         return u, state
+
+    def run_loop(self, state, x, reference, period, steps):
+        """The simulator's fast path: :meth:`update_trusted` for one run, compiled (:class:`RunLoop`).
+
+        ``x`` is the measured state ``[q, v, z]`` that the stepper overwrites in place; ``reference``
+        is ``(Q_d, V_d, A_d)``, each (steps + 1, n). Returns None unless every joint is revolute or
+        prismatic (then the simulator calls :meth:`update_trusted`).
+        """
+        if not self.geometry.euclidean:
+            return None
+        run = RunLoop(self._K, (), self.n, (), reference, period, steps)
+        buf, law = run.buffer, pd_run_step
+        run.update = lambda k: law(buf, x, k)
+        run.on_error({1: "PD: non-finite entries in meas", 2: "PD: non-finite entries in ref",
+                      3: lambda: f"the command is not finite: {run.u.tolist()}"})
+        return run
 
     def signals(self, state) -> dict:
         """``{}``: PD has no internal signals."""

@@ -113,6 +113,18 @@ def _quantity(i: int, layout, x: np.ndarray, bound: np.ndarray) -> str:
     return f"{names[i]} {what}"
 
 
+def _controller_failure(t: float, exc: BaseException) -> str:
+    return f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}"
+
+
+def _step_failure(st: int, t_list, k: int, layout, xs: np.ndarray, bvec: np.ndarray) -> str:
+    """The message of a compiled step's non-zero status ``st`` in the step from ``t_list[k]``."""
+    if st >= STATUS_OUT_OF_BOUNDS:
+        i = st - STATUS_OUT_OF_BOUNDS
+        return f"diverged at t = {t_list[k + 1]:.6g} s: {_quantity(i, layout, xs, bvec)}"
+    return f"diverged in the step from t = {t_list[k]:.6g} s: {STATUS_TEXT[st]}"
+
+
 def _grid(duration: float, dt: float, control_period: float | None):
     for name, val in (("duration", duration), ("dt", dt)):
         if not (isinstance(val, (int, float, np.floating)) and math.isfinite(val) and val > 0):
@@ -263,14 +275,23 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     else:
         X = np.full((steps + 1, nx), np.nan)
         X[0] = x
-    U = np.full((steps + 1, nu), np.nan)
-    Ucmd = np.full((steps + 1, nu), np.nan)
     drive = Drive(plant, step, dt, m)
     passthrough = drive.unlimited and not drive.limits_current
     u_shape = (nu,)
     state = bound.initial_state()
     signal_names = tuple(bound.signals(state))
-    S = np.zeros((steps + 1, len(signal_names)))
+    run = None
+    make_run = getattr(bound, "run_loop", None)
+    if fast is not None and passthrough and make_run is not None:
+        run = make_run(state, fast.x, (Qd, Vd, Ad), T, steps)   # the controller's compiled fast path
+        if run is not None and run.signal_names != signal_names:
+            run = None
+    if run is not None:
+        U, Ucmd, S = run.U, run.U_cmd, run.S
+    else:
+        U = np.full((steps + 1, nu), np.nan)
+        Ucmd = np.full((steps + 1, nu), np.nan)
+        S = np.zeros((steps + 1, len(signal_names)))
     sig_row = np.zeros(len(signal_names))
     status, message, last = "complete", "", steps
     info_cause = None
@@ -288,68 +309,95 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
         meas = Measurement(x[:i_v], x[i_v:i_z], x[i_z:])
         fast_step = fast.step
     try:
-        for k in range(steps + 1):
-            t = t_list[k]
-            if k % m == 0:
-                if fast is None:
-                    meas = Measurement(x[:i_v], x[i_v:i_z], x[i_z:])
-                try:
-                    u_cmd, state = update(t, meas, refs[k], state, T)
-                    u_cmd = np.ascontiguousarray(u_cmd, dtype=float)
-                    if u_cmd.shape == u_shape and not all_finite(u_cmd):
-                        raise StateError(f"the command is not finite: {u_cmd.tolist()}")
-                except (ParameterError, KeyboardInterrupt):
-                    raise
-                except Exception as exc:          # the controller failed: like a divergence, keep the run so far
-                    if caused_by_interrupt(exc):
+        if run is not None:
+            # The compiled loop: each control step is the controller's run.update(k), which reads x and
+            # the reference row k and writes u, the rows U[k], U_cmd[k], S[k] (no drive limits here).
+            run_update, u = run.update, run.u
+            for k in range(steps + 1):
+                if k % m == 0:
+                    try:
+                        code = run_update(k)
+                    except (ParameterError, KeyboardInterrupt):
                         raise
-                    status, last = "diverged", k - 1
-                    message = f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}"
-                    info_cause = "controller"
+                    except Exception as exc:
+                        if caused_by_interrupt(exc):
+                            raise
+                        code, err = -1, exc
+                    if code:
+                        err = run.error(code) if code > 0 else err
+                        status, last, info_cause = "diverged", k - 1, "controller"
+                        message = _controller_failure(t_list[k], err)
+                        break
+                else:
+                    run.hold(k)
+                if progress is not None and k % every == 0:
+                    progress(k / steps if steps else 1.0)
+                if k == steps:
                     break
-                if u_cmd.shape != u_shape:
-                    raise ParameterError(f"the controller returned an input of shape {u_cmd.shape}; the plant "
-                                         f"takes {u_shape} ({', '.join(layout.u_names)})")
-                try:
-                    u = u_cmd if passthrough else drive.applied(t, x, u_cmd, None if held is None else held[k])
-                except StateError as exc:
-                    _store_control(U, Ucmd, k, drive.clip(u_cmd), u_cmd)
-                    status, last = "diverged", k
-                    message = f"diverged in the control period from t = {t:.6g} s: {str(exc).split('; x = ')[0]}"
-                    break
-                if signal_names:
-                    sig = signals(state)
-                    sig_row = [sig[s] for s in signal_names]
-            _store_control(U, Ucmd, k, u, u_cmd)
-            if signal_names:
-                S[k] = sig_row
-            if progress is not None and k % every == 0:
-                progress(k / steps if steps else 1.0)
-            if k == steps:
-                break
-            if fast is not None:
                 st = fast_step(k, dt, u)
                 if st:
                     status, last = "diverged", k
-                    if st >= STATUS_OUT_OF_BOUNDS:
-                        i = st - STATUS_OUT_OF_BOUNDS
-                        message = f"diverged at t = {t_list[k + 1]:.6g} s: {_quantity(i, layout, fast.xs, bvec)}"
-                    else:
-                        message = f"diverged in the step from t = {t:.6g} s: {STATUS_TEXT[st]}"
+                    message = _step_failure(st, t_list, k, layout, fast.xs, bvec)
                     break
-                continue
-            try:
-                xn = step(plant, t, x, u, dt) if held is None else step(plant, t, x, u, dt, held[k])
-            except StateError as exc:
-                status, last = "diverged", k
-                message = f"diverged in the step from t = {t:.6g} s: {str(exc).split('; x = ')[0]}"
-                break
-            i = _store_checked(X, k + 1, xn, bvec)
-            if i >= 0:
-                status, last = "diverged", k
-                message = f"diverged at t = {t_list[k + 1]:.6g} s: {_quantity(i, layout, xn, bvec)}"
-                break
-            x = xn
+        else:
+            for k in range(steps + 1):
+                t = t_list[k]
+                if k % m == 0:
+                    if fast is None:
+                        meas = Measurement(x[:i_v], x[i_v:i_z], x[i_z:])
+                    try:
+                        u_cmd, state = update(t, meas, refs[k], state, T)
+                        u_cmd = np.ascontiguousarray(u_cmd, dtype=float)
+                        if u_cmd.shape == u_shape and not all_finite(u_cmd):
+                            raise StateError(f"the command is not finite: {u_cmd.tolist()}")
+                    except (ParameterError, KeyboardInterrupt):
+                        raise
+                    except Exception as exc:          # the controller failed: like a divergence, keep the run so far
+                        if caused_by_interrupt(exc):
+                            raise
+                        status, last = "diverged", k - 1
+                        message = _controller_failure(t, exc)
+                        info_cause = "controller"
+                        break
+                    if u_cmd.shape != u_shape:
+                        raise ParameterError(f"the controller returned an input of shape {u_cmd.shape}; the plant "
+                                             f"takes {u_shape} ({', '.join(layout.u_names)})")
+                    try:
+                        u = u_cmd if passthrough else drive.applied(t, x, u_cmd, None if held is None else held[k])
+                    except StateError as exc:
+                        _store_control(U, Ucmd, k, drive.clip(u_cmd), u_cmd)
+                        status, last = "diverged", k
+                        message = f"diverged in the control period from t = {t:.6g} s: {str(exc).split('; x = ')[0]}"
+                        break
+                    if signal_names:
+                        sig = signals(state)
+                        sig_row = [sig[s] for s in signal_names]
+                _store_control(U, Ucmd, k, u, u_cmd)
+                if signal_names:
+                    S[k] = sig_row
+                if progress is not None and k % every == 0:
+                    progress(k / steps if steps else 1.0)
+                if k == steps:
+                    break
+                if fast is not None:
+                    st = fast_step(k, dt, u)
+                    if st:
+                        status, last = "diverged", k
+                        message = _step_failure(st, t_list, k, layout, fast.xs, bvec)
+                        break
+                    continue
+                try:
+                    xn = step(plant, t, x, u, dt) if held is None else step(plant, t, x, u, dt, held[k])
+                except StateError as exc:
+                    status, last = "diverged", k
+                    message = f"diverged in the step from t = {t:.6g} s: {str(exc).split('; x = ')[0]}"
+                    break
+                i = _store_checked(X, k + 1, xn, bvec)
+                if i >= 0:
+                    status, last = "diverged", k
+                    message = f"diverged at t = {t_list[k + 1]:.6g} s: {_quantity(i, layout, xn, bvec)}"
+                    break
+                x = xn
     except (KeyboardInterrupt, SystemError) as exc:
         # Ctrl-C that lands inside compiled code surfaces as a SystemError caused by KeyboardInterrupt
         if not caused_by_interrupt(exc):
@@ -359,6 +407,8 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     if progress is not None and status == "complete":
         progress(1.0)
     K = last + 1
+    if run is not None:                      # the records own their memory, not the run's buffer
+        U, Ucmd, S = U[:K].copy(), Ucmd[:K].copy(), S[:K].copy()
     info = {"status": status, "message": message, "dt": dt, "control_period": T, "integrator": integrator,
             "duration": duration, "wall_time": time.perf_counter() - t0, **dict(meta or {})}
     if info_cause is not None:
