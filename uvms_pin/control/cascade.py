@@ -34,7 +34,7 @@ from ..errors import ParameterError, StateError
 from .base import NO_ERROR, ControllerBase, NNState, RunLoop, check_size, declared_size, listed
 from .gains import CascadeGains, MotorConstants, gains_from_keywords
 from .kernels import (P_ROWS, SIGNALS, STATUS_NAMES, SURFACE_LINEAR, SURFACE_NFTSM, cascade_law,
-                      cascade_run_step, frobenius_norms, pack_params)
+                      cascade_run_step, compiled_entry, frobenius_norms, pack_params)
 from .nominal import FullNominal, NoNominal, RigidNominal
 from .rbf import RBFGrid, RBFLayer
 from .surfaces import linear_terms, nftsm_terms
@@ -351,9 +351,10 @@ class CascadeNNController(ControllerBase):
         if not (self.geometry.euclidean and self._trusted_nominal):
             return None
         run = RunLoop(self._params, state, self.n, ("w1_norm", "w2_norm"), reference, period, steps)
-        buf, terms, law = run.buffer, self._terms, cascade_run_step
+        buf, terms = run.buffer, self._terms
         L = self.layout
         q, v = x[:L.nq], x[L.nq:L.nq + L.nv]
+        law = compiled_entry(cascade_run_step, buf, x, *terms(q, v), 0)   # the types of every call's arguments
 
         def update(k):
             M, C, g = terms(q, v)

@@ -18,12 +18,12 @@ import math
 import numba
 import numpy as np
 
-from .rbf import gaussian_rbf
-from .surfaces import linear_terms, nftsm_terms
+from .rbf import gaussian_rbf_into
+from .surfaces import linear_terms_into, nftsm_terms_into
 
 __all__ = ["SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "STATUS_NAMES", "P_ROWS", "cascade_law",
            "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values", "RUN_HEADER",
-           "run_layout", "run_measurement", "run_constants", "run_held", "run_record", "run_hold", "cascade_run_step"]
+           "compiled_entry", "run_layout", "run_measurement", "run_constants", "run_held", "run_record", "run_hold", "cascade_run_step"]
 
 #: Signals an RBF input can be built from, each (n,), in the order of the kernel's stack
 #: (``q`` and ``q_d`` in tangent coordinates ``difference(neutral, q)``; ``I`` is the motor current ``z``).
@@ -64,7 +64,7 @@ def pack_params(n, P, layer1, idx1, layer2, idx2, mode, alpha1, alpha2, k1, k2, 
                            layer2.centers.ravel(), layer2.inv_two_b2, np.asarray(idx2, float)])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def zoh_weight_factors(k1, k2, T):
     """``(exp(-k2 T), k1 (1 - exp(-k2 T)) / k2)`` of the exact ZOH step of eq. 17 (``k1 T`` if k2 = 0)."""
     if k2 == 0.0:
@@ -72,7 +72,7 @@ def zoh_weight_factors(k1, k2, T):
     return math.exp(-k2 * T), k1 * (-math.expm1(-k2 * T) / k2)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def all_finite_values(a):
     """True if every entry of ``a`` (any shape) is finite (compiled; shared with the controllers' checks)."""
     for v in a.flat:
@@ -81,7 +81,7 @@ def all_finite_values(a):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def frobenius_norms(W1, W2):
     """``(||W1||_F, ||W2||_F)`` (compiled: one call per control step in the simulator)."""
     a = 0.0
@@ -93,21 +93,21 @@ def frobenius_norms(W1, W2):
     return math.sqrt(a), math.sqrt(b)
 
 
-@numba.njit(cache=True)
-def _layer_output(Z, params, o, p, m):
-    """``(h (p,), next offset)`` of the layer stored at ``params[o:]``, input ``X = Z[idx]``."""
+@numba.njit(cache=True, error_model="numpy")
+def _layer_output(Z, params, o, p, m, X, h):
+    """``h`` (p,) := the layer stored at ``params[o:]`` at the input ``X = Z[idx]`` (m,); the next offset."""
     centers = params[o:o + p * m].reshape((p, m))
     o += p * m
     inv = params[o:o + p]
     o += p
-    X = np.empty(m)
     for i in range(m):
         X[i] = Z[int(params[o + i])]
     o += m
-    return gaussian_rbf(X, centers, inv), o
+    gaussian_rbf_into(X, centers, inv, h)
+    return o
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n, W2n):
     """One step of the cascade law and the ZOH weight update (compiled).
 
@@ -162,14 +162,24 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
     p2 = int(params[_H_P2])
     m2 = int(params[_H_M2])
     P = params[_HEADER:_HEADER + P_ROWS * n].reshape((P_ROWS, n))
+    # one scratch array: Z (8n), theta, theta_dot, v_z, s, eta (n each), h1 (p1), h2 (p2), X (max(m1, m2))
+    work = np.empty(13 * n + p1 + p2 + max(m1, m2))
+    Z = work[0:8 * n]
+    theta = work[8 * n:9 * n]
+    theta_dot = work[9 * n:10 * n]
+    s = work[10 * n:11 * n]
+    eta = work[11 * n:12 * n]
+    v_z = work[12 * n:13 * n]
+    h1 = work[13 * n:13 * n + p1]
+    h2 = work[13 * n + p1:13 * n + p1 + p2]
+    X = work[13 * n + p1 + p2:]
 
     # Signal stack Z = [q, v, I, e, e_dot, q_d, v_d, a_d] (8n,)
-    Z = np.empty(8 * n)
-    Z[0:n] = q
-    Z[n:2 * n] = v
-    Z[2 * n:3 * n] = z
     euclidean = e_in.shape[0] == 0
     for i in range(n):
+        Z[i] = q[i]
+        Z[n + i] = v[i]
+        Z[2 * n + i] = z[i]
         Z[3 * n + i] = q_d[i] - q[i] if euclidean else e_in[i]   # e = difference(q, q_d) (= q_d - q)
         Z[4 * n + i] = v_d[i] - v[i]                              # e_dot = q_dot_d - q_dot
         Z[5 * n + i] = q_d[i]
@@ -182,21 +192,21 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
 
     # Sliding surface s = e_dot + theta (eq. 10), theta and theta_dot of the chosen surface.
     if params[_H_MODE] == 0.0:
-        theta, theta_dot = linear_terms(e, e_dot, P[0])
+        linear_terms_into(e, e_dot, P[0], theta, theta_dot)
     else:
-        theta, theta_dot, _v_z = nftsm_terms(e, e_dot, P[0], P[1], P[2], P[3], P[4], P[5])
-    s = e_dot + theta
+        nftsm_terms_into(e, e_dot, P[0], P[1], P[2], P[3], P[4], P[5], theta, theta_dot, v_z)
+    for i in range(n):
+        s[i] = e_dot[i] + theta[i]
 
     o = _HEADER + P_ROWS * n
-    h1, o = _layer_output(Z, params, o, p1, m1)   # h1(X1)
-    h2, o = _layer_output(Z, params, o, p2, m2)   # h2(X2)
+    o = _layer_output(Z, params, o, p1, m1, X[:m1], h1)   # h1(X1)
+    o = _layer_output(Z, params, o, p2, m2, X[:m2], h2)   # h2(X2)
 
     alpha1 = params[_H_ALPHA1]
     alpha2 = params[_H_ALPHA2]
     # tau_d = M_hat (a_d + theta_dot) + C_hat (v_d + theta) + g_hat + W1^T h1 + alpha1 M_hat s  (eq. 4, 16/24)
     # I_d = K_me^-1 tau_d, eta = I_d - I                                                       (eq. 4, 12)
     # u = R_e I_d + K_e q_dot + W2^T h2 + alpha2 L_e eta                                       (eq. 5, 16)
-    eta = np.empty(n)
     for i in range(n):
         tau = g[i]
         for j in range(n):
@@ -240,6 +250,13 @@ _R_NQ, _R_NV, _R_NU, _R_NS, _R_CONST, _R_STATE, _R_U, _R_REF, _R_UREC, _R_UCMD, 
 RUN_HEADER = 12
 
 
+def compiled_entry(kernel, *args):
+    """``kernel``'s compiled function for the types of ``args`` (``Dispatcher.compile``, from numba's cache
+    when it is there), to be called without the dispatcher's per-call type resolution (~25 ns per
+    argument); only ever with arguments of exactly these types (it does not check them)."""
+    return kernel.compile(tuple(numba.typeof(a) for a in args))
+
+
 def run_layout(nq, nv, nu, ns, n_const, n_state, steps, period):
     """``(header (RUN_HEADER,), total size)`` of a run buffer (the layout in the comment above)."""
     rows = steps + 1
@@ -252,7 +269,7 @@ def run_layout(nq, nv, nu, ns, n_const, n_state, steps, period):
     return header, o
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run_measurement(buf, x, k):
     """``(q, v, z, q_d, v_d, a_d)``: views of the measured state ``x = [q, v, z]`` and of reference row ``k``."""
     nq = int(buf[_R_NQ])
@@ -262,20 +279,20 @@ def run_measurement(buf, x, k):
             buf[o + nq + nv:o + nq + 2 * nv])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run_constants(buf):
     """The law's constants in a run buffer (a view)."""
     return buf[int(buf[_R_CONST]):int(buf[_R_STATE])]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run_held(buf):
     """The held command ``u`` (nu,) in a run buffer (a view)."""
     o = int(buf[_R_U])
     return buf[o:o + int(buf[_R_NU])]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run_record(buf, k, u):
     """Store the command ``u`` as the held input and as row ``k`` of ``U`` and ``U_cmd`` (no drive limits)."""
     nu = int(buf[_R_NU])
@@ -288,7 +305,7 @@ def run_record(buf, k, u):
         buf[o_cmd + i] = u[i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run_hold(buf, k):
     """Rows ``k`` of ``U``, ``U_cmd`` and ``S`` := rows ``k - 1`` (between control instants the input is held)."""
     nu = int(buf[_R_NU])
@@ -298,7 +315,7 @@ def run_hold(buf, k):
             buf[o + k * w + i] = buf[o + (k - 1) * w + i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def cascade_run_step(buf, x, M, C, g, k):
     """One control step of :func:`cascade_law` in a run buffer, at row ``k`` (revolute/prismatic joints).
 

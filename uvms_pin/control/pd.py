@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import ParameterError, StateError
 from .base import NO_ERROR, ControllerBase, PDState, RunLoop, check_size, declared_size, listed
 from .gains import PDGains, gains_from_keywords
-from .kernels import all_finite_values, run_constants, run_held, run_measurement, run_record
+from .kernels import all_finite_values, compiled_entry, run_constants, run_held, run_measurement, run_record
 
 __all__ = ["PDController", "pd_law", "pd_run_step"]
 
@@ -173,7 +173,8 @@ class PDController(ControllerBase):
         if not self.geometry.euclidean:
             return None
         run = RunLoop(self._K, (), self.n, (), reference, period, steps)
-        buf, law = run.buffer, pd_run_step
+        buf = run.buffer
+        law = compiled_entry(pd_run_step, buf, x, 0)
         run.update = lambda k: law(buf, x, k)
         run.on_error({1: "PD: non-finite entries in meas", 2: "PD: non-finite entries in ref",
                       3: lambda: f"the command is not finite: {run.u.tolist()}"})

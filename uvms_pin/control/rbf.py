@@ -25,10 +25,10 @@ import numpy as np
 
 from ..errors import ParameterError, StateError
 
-__all__ = ["RBFLayer", "RBFGrid", "gaussian_rbf"]
+__all__ = ["RBFLayer", "RBFGrid", "gaussian_rbf", "gaussian_rbf_into"]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gaussian_rbf(X, centers, inv_two_b2):
     """Gaussian node activations ``h`` (p,) for one input ``X`` (m,) (compiled).
 
@@ -47,15 +47,21 @@ def gaussian_rbf(X, centers, inv_two_b2):
         ``h_j = exp(-||X - c_j||^2 / (2 b_j^2))`` in (0, 1]; a new array.
         An input so far away that ``||X - c_j||^2`` overflows gives 0, never NaN.
     """
+    h = np.empty(centers.shape[0])
+    gaussian_rbf_into(X, centers, inv_two_b2, h)
+    return h
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gaussian_rbf_into(X, centers, inv_two_b2, h):
+    """:func:`gaussian_rbf` written into ``h`` (p,) (no allocation)."""
     p, m = centers.shape
-    h = np.empty(p)
     for j in range(p):
         d2 = 0.0
         for i in range(m):
             r = X[i] - centers[j, i]
             d2 += r * r
         h[j] = math.exp(-d2 * inv_two_b2[j])  # docs/model.md sec. 5: h_j = exp(-|X - c_j|^2 / (2 b_j^2))
-    return h
 
 
 class RBFLayer:

@@ -34,7 +34,7 @@ import numba
 import numpy as np
 
 __all__ = ["FTSM_BOUND", "SURFACE_BOUND", "clipped_power_product", "terminal_layer_terms", "nftsm_terms",
-           "linear_terms"]
+           "nftsm_terms_into", "linear_terms", "linear_terms_into"]
 
 #: Default clip (finite) of the unsaturated FTSM term ``beta2 gamma2 |e|^(gamma2-1) e_dot`` (1/s * rad/s).
 FTSM_BOUND = 1e100
@@ -42,7 +42,7 @@ FTSM_BOUND = 1e100
 SURFACE_BOUND = 1e100
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def clipped_power_product(c, x_abs, k, d, bound):
     """``clip(c * x_abs**k * d, -bound, bound)``, never inf or NaN (compiled, scalar).
 
@@ -92,7 +92,7 @@ def clipped_power_product(c, x_abs, k, d, bound):
     return val
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def terminal_layer_terms(e, gamma2, phi):
     """The terminal term inside its boundary layer ``|e| < phi`` (compiled, scalar).
 
@@ -131,7 +131,7 @@ def terminal_layer_terms(e, gamma2, phi):
     return sig, (2.0 - gamma2) - 2.0 * (1.0 - gamma2) * r
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
     """NFTSM surface terms per joint (docs/model.md sec. 5, paper eq. 9 and 18-19).
 
@@ -167,6 +167,14 @@ def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
     theta = np.empty(n)
     theta_dot = np.empty(n)
     v_z = np.empty(n)
+    nftsm_terms_into(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi, theta, theta_dot, v_z)
+    return theta, theta_dot, v_z
+
+
+@numba.njit(cache=True, error_model="numpy")
+def nftsm_terms_into(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi, theta, theta_dot, v_z):
+    """:func:`nftsm_terms` written into ``theta``, ``theta_dot``, ``v_z`` (n,) (no allocation)."""
+    n = e.shape[0]
     for i in range(n):
         ei = e[i]
         ea = abs(ei)
@@ -186,16 +194,21 @@ def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
         # eq. 19: theta_dot = beta1 gamma1 |e|^(gamma1-1) e_dot + v_z
         theta_dot[i] = clipped_power_product(beta1[i] * gamma1[i], ea, gamma1[i] - 1.0, e_dot[i],
                                              SURFACE_BOUND) + v_z[i]
-    return theta, theta_dot, v_z
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def linear_terms(e, e_dot, Lambda):
     """Linear surface (NN): ``theta = Lambda e``, ``theta_dot = Lambda e_dot``; arrays (n,)."""
     n = e.shape[0]
     theta = np.empty(n)
     theta_dot = np.empty(n)
-    for i in range(n):
+    linear_terms_into(e, e_dot, Lambda, theta, theta_dot)
+    return theta, theta_dot
+
+
+@numba.njit(cache=True, error_model="numpy")
+def linear_terms_into(e, e_dot, Lambda, theta, theta_dot):
+    """:func:`linear_terms` written into ``theta``, ``theta_dot`` (n,) (no allocation)."""
+    for i in range(e.shape[0]):
         theta[i] = Lambda[i] * e[i]
         theta_dot[i] = Lambda[i] * e_dot[i]
-    return theta, theta_dot
