@@ -18,8 +18,8 @@ import math
 import numba
 import numpy as np
 
-from .rbf import gaussian_rbf_into
-from .surfaces import linear_terms_into, nftsm_terms_into
+from .rbf import gaussian_rbf_flat
+from .surfaces import linear_joint, nftsm_joint
 
 __all__ = ["SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "STATUS_NAMES", "P_ROWS", "cascade_law",
            "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values", "RUN_HEADER",
@@ -94,17 +94,17 @@ def frobenius_norms(W1, W2):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _layer_output(Z, params, o, p, m, X, h):
-    """``h`` (p,) := the layer stored at ``params[o:]`` at the input ``X = Z[idx]`` (m,); the next offset."""
-    centers = params[o:o + p * m].reshape((p, m))
+def _layer_output(w, params, o, p, m, xo, ho):
+    """``w[ho:ho + p]`` := the layer stored at ``params[o:]`` at the input ``X = Z[idx]`` (written at
+    ``w[xo:xo + m]``; ``Z`` is ``w[:8n]``); returns the next offset."""
+    oc = o
     o += p * m
-    inv = params[o:o + p]
+    oi = o
     o += p
     for i in range(m):
-        X[i] = Z[int(params[o + i])]
-    o += m
-    gaussian_rbf_into(X, centers, inv, h)
-    return o
+        w[xo + i] = w[int(params[o + i])]
+    gaussian_rbf_flat(w, xo, params, oc, params, oi, p, m, w, ho)
+    return o + m
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -161,46 +161,38 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
     m1 = int(params[_H_M1])
     p2 = int(params[_H_P2])
     m2 = int(params[_H_M2])
-    P = params[_HEADER:_HEADER + P_ROWS * n].reshape((P_ROWS, n))
-    # one scratch array: Z (8n), theta, theta_dot, v_z, s, eta (n each), h1 (p1), h2 (p2), X (max(m1, m2))
-    work = np.empty(13 * n + p1 + p2 + max(m1, m2))
-    Z = work[0:8 * n]
-    theta = work[8 * n:9 * n]
-    theta_dot = work[9 * n:10 * n]
-    s = work[10 * n:11 * n]
-    eta = work[11 * n:12 * n]
-    v_z = work[12 * n:13 * n]
-    h1 = work[13 * n:13 * n + p1]
-    h2 = work[13 * n + p1:13 * n + p1 + p2]
-    X = work[13 * n + p1 + p2:]
-
-    # Signal stack Z = [q, v, I, e, e_dot, q_d, v_d, a_d] (8n,)
+    oP = _HEADER                       # P[r, i] = params[oP + r * n + i]
+    # One scratch array, by offsets (few views: each costs two atomic reference counts):
+    # Z = [q, v, I, e, e_dot, q_d, v_d, a_d] (8n), theta, theta_dot, s, eta (n each), h1 (p1), h2 (p2), X.
+    w = np.empty(12 * n + p1 + p2 + max(m1, m2))
+    TH, THD, S, ETA, H1, H2 = 8 * n, 9 * n, 10 * n, 11 * n, 12 * n, 12 * n + p1
     euclidean = e_in.shape[0] == 0
     for i in range(n):
-        Z[i] = q[i]
-        Z[n + i] = v[i]
-        Z[2 * n + i] = z[i]
-        Z[3 * n + i] = q_d[i] - q[i] if euclidean else e_in[i]   # e = difference(q, q_d) (= q_d - q)
-        Z[4 * n + i] = v_d[i] - v[i]                              # e_dot = q_dot_d - q_dot
-        Z[5 * n + i] = q_d[i]
-        Z[6 * n + i] = v_d[i]
-        Z[7 * n + i] = a_d[i]
-    v = Z[n:2 * n]
-    I = Z[2 * n:3 * n]
-    e = Z[3 * n:4 * n]
-    e_dot = Z[4 * n:5 * n]
+        w[i] = q[i]
+        w[n + i] = v[i]
+        w[2 * n + i] = z[i]
+        w[3 * n + i] = q_d[i] - q[i] if euclidean else e_in[i]   # e = difference(q, q_d) (= q_d - q)
+        w[4 * n + i] = v_d[i] - v[i]                              # e_dot = q_dot_d - q_dot
+        w[5 * n + i] = q_d[i]
+        w[6 * n + i] = v_d[i]
+        w[7 * n + i] = a_d[i]
 
     # Sliding surface s = e_dot + theta (eq. 10), theta and theta_dot of the chosen surface.
-    if params[_H_MODE] == 0.0:
-        linear_terms_into(e, e_dot, P[0], theta, theta_dot)
-    else:
-        nftsm_terms_into(e, e_dot, P[0], P[1], P[2], P[3], P[4], P[5], theta, theta_dot, v_z)
+    linear = params[_H_MODE] == 0.0
     for i in range(n):
-        s[i] = e_dot[i] + theta[i]
+        e, e_dot = w[3 * n + i], w[4 * n + i]
+        if linear:
+            th, th_dot = linear_joint(e, e_dot, params[oP + i])
+        else:
+            th, th_dot, _v_z = nftsm_joint(e, e_dot, params[oP + i], params[oP + n + i], params[oP + 2 * n + i],
+                                           params[oP + 3 * n + i], params[oP + 4 * n + i], params[oP + 5 * n + i])
+        w[TH + i] = th
+        w[THD + i] = th_dot
+        w[S + i] = e_dot + th
 
     o = _HEADER + P_ROWS * n
-    o = _layer_output(Z, params, o, p1, m1, X[:m1], h1)   # h1(X1)
-    o = _layer_output(Z, params, o, p2, m2, X[:m2], h2)   # h2(X2)
+    o = _layer_output(w, params, o, p1, m1, H2 + p2, H1)   # h1(X1)
+    o = _layer_output(w, params, o, p2, m2, H2 + p2, H2)   # h2(X2)
 
     alpha1 = params[_H_ALPHA1]
     alpha2 = params[_H_ALPHA2]
@@ -211,15 +203,16 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
         tau = g[i]
         for j in range(n):
             Mij = M[i, j] if i <= j else M[j, i]  # symmetric M_hat from its upper triangle
-            tau += Mij * (a_d[j] + theta_dot[j] + alpha1 * s[j]) + C[i, j] * (v_d[j] + theta[j])
+            tau += Mij * (a_d[j] + w[THD + j] + alpha1 * w[S + j]) + C[i, j] * (v_d[j] + w[TH + j])
         for k in range(p1):
-            tau += W1[k, i] * h1[k]
-        I_d = tau / P[_K_ME, i]
-        eta[i] = I_d - I[i]
-        w = 0.0
+            tau += W1[k, i] * w[H1 + k]
+        I_d = tau / params[oP + _K_ME * n + i]
+        w[ETA + i] = I_d - w[2 * n + i]
+        wh = 0.0
         for k in range(p2):
-            w += W2[k, i] * h2[k]
-        u[i] = P[_R_E, i] * I_d + P[_K_E, i] * v[i] + w + alpha2 * P[_L_E, i] * eta[i]
+            wh += W2[k, i] * w[H2 + k]
+        u[i] = (params[oP + _R_E * n + i] * I_d + params[oP + _K_E * n + i] * w[n + i] + wh
+                + alpha2 * params[oP + _L_E * n + i] * w[ETA + i])
 
     # Exact ZOH step of eq. 17 over the period T, h and s (eta) held; a joint whose
     # commanded |u| exceeds the freeze level keeps its columns (conditional integration).
@@ -233,9 +226,9 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
                 W2n[k, i] = W2[k, i]
         else:
             for k in range(p1):
-                W1n[k, i] = decay * W1[k, i] + gain * (h1[k] * s[i])
+                W1n[k, i] = decay * W1[k, i] + gain * (w[H1 + k] * w[S + i])
             for k in range(p2):
-                W2n[k, i] = decay * W2[k, i] + gain * (h2[k] * eta[i])
+                W2n[k, i] = decay * W2[k, i] + gain * (w[H2 + k] * w[ETA + i])
     if not (all_finite_values(u) and all_finite_values(W1n) and all_finite_values(W2n)):
         return 5
     return 0
@@ -294,15 +287,17 @@ def run_held(buf):
 
 @numba.njit(cache=True, error_model="numpy")
 def run_record(buf, k, u):
-    """Store the command ``u`` as the held input and as row ``k`` of ``U`` and ``U_cmd`` (no drive limits)."""
+    """Store the command ``u`` as the held input and as row ``k`` of ``U`` and ``U_cmd`` (no drive limits);
+    ``u`` may be the held input itself."""
     nu = int(buf[_R_NU])
     o_u = int(buf[_R_U])
     o_rec = int(buf[_R_UREC]) + k * nu
     o_cmd = int(buf[_R_UCMD]) + k * nu
     for i in range(nu):
-        buf[o_u + i] = u[i]
-        buf[o_rec + i] = u[i]
-        buf[o_cmd + i] = u[i]
+        ui = u[i]
+        buf[o_u + i] = ui
+        buf[o_rec + i] = ui
+        buf[o_cmd + i] = ui
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -334,7 +329,7 @@ def cascade_run_step(buf, x, M, C, g, k):
     o = int(buf[_R_STATE])
     W1 = buf[o:o + p1 * n].reshape((p1, n))
     W2 = buf[o + p1 * n:o + (p1 + p2) * n].reshape((p2, n))
-    u = np.empty(n)
+    u = run_held(buf)
     status = cascade_law(q, v, z, q_d, v_d, a_d, buf[0:0], M, C, g, W1, W2, params, buf[_R_T], u, W1, W2)
     if status:
         return status

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import ParameterError, StateError
 
-__all__ = ["RBFLayer", "RBFGrid", "gaussian_rbf", "gaussian_rbf_into"]
+__all__ = ["RBFLayer", "RBFGrid", "gaussian_rbf", "gaussian_rbf_flat"]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -47,21 +47,26 @@ def gaussian_rbf(X, centers, inv_two_b2):
         ``h_j = exp(-||X - c_j||^2 / (2 b_j^2))`` in (0, 1]; a new array.
         An input so far away that ``||X - c_j||^2`` overflows gives 0, never NaN.
     """
-    h = np.empty(centers.shape[0])
-    gaussian_rbf_into(X, centers, inv_two_b2, h)
+    p, m = centers.shape
+    h = np.empty(p)
+    gaussian_rbf_flat(X, 0, np.ascontiguousarray(centers).ravel(), 0, inv_two_b2, 0, p, m, h, 0)
     return h
 
 
 @numba.njit(cache=True, error_model="numpy")
-def gaussian_rbf_into(X, centers, inv_two_b2, h):
-    """:func:`gaussian_rbf` written into ``h`` (p,) (no allocation)."""
-    p, m = centers.shape
+def gaussian_rbf_flat(X, xo, c, co, inv_two_b2, io, p, m, h, ho):
+    """:func:`gaussian_rbf` on flat storage, by offsets (no array views, for the controller kernels).
+
+    ``h[ho + j] = exp(-||X[xo:xo + m] - c_j||^2 * inv_two_b2[io + j])`` for ``j < p``, with the centre
+    ``c_j = c[co + j m : co + (j + 1) m]`` (a row of the (p, m) centres).
+    """
     for j in range(p):
         d2 = 0.0
+        o = co + j * m
         for i in range(m):
-            r = X[i] - centers[j, i]
+            r = X[xo + i] - c[o + i]
             d2 += r * r
-        h[j] = math.exp(-d2 * inv_two_b2[j])  # docs/model.md sec. 5: h_j = exp(-|X - c_j|^2 / (2 b_j^2))
+        h[ho + j] = math.exp(-d2 * inv_two_b2[io + j])  # docs/model.md sec. 5: h_j = exp(-|X - c_j|^2 / (2 b_j^2))
 
 
 class RBFLayer:

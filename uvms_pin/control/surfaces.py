@@ -34,7 +34,7 @@ import numba
 import numpy as np
 
 __all__ = ["FTSM_BOUND", "SURFACE_BOUND", "clipped_power_product", "terminal_layer_terms", "nftsm_terms",
-           "nftsm_terms_into", "linear_terms", "linear_terms_into"]
+           "nftsm_joint", "linear_terms", "linear_joint"]
 
 #: Default clip (finite) of the unsaturated FTSM term ``beta2 gamma2 |e|^(gamma2-1) e_dot`` (1/s * rad/s).
 FTSM_BOUND = 1e100
@@ -167,33 +167,32 @@ def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
     theta = np.empty(n)
     theta_dot = np.empty(n)
     v_z = np.empty(n)
-    nftsm_terms_into(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi, theta, theta_dot, v_z)
+    for i in range(n):
+        theta[i], theta_dot[i], v_z[i] = nftsm_joint(e[i], e_dot[i], beta1[i], beta2[i], gamma1[i], gamma2[i],
+                                                     clip2[i], phi[i])
     return theta, theta_dot, v_z
 
 
 @numba.njit(cache=True, error_model="numpy")
-def nftsm_terms_into(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi, theta, theta_dot, v_z):
-    """:func:`nftsm_terms` written into ``theta``, ``theta_dot``, ``v_z`` (n,) (no allocation)."""
-    n = e.shape[0]
-    for i in range(n):
-        ei = e[i]
-        ea = abs(ei)
-        se = 1.0 if ei > 0.0 else (-1.0 if ei < 0.0 else 0.0)
-        theta1 = clipped_power_product(beta1[i], ea, gamma1[i], se, SURFACE_BOUND)
-        if ea < phi[i]:
-            # boundary layer: the C1 continuation of sig^gamma2 (never singular), clip kept
-            sig, slope = terminal_layer_terms(ei, gamma2[i], phi[i])
-            theta[i] = theta1 + beta2[i] * sig
-            # v_z = sat(beta2 sig_phi'(e) e_dot, clip2), sig_phi' = slope phi^(gamma2-1)
-            v_z[i] = clipped_power_product(beta2[i] * slope, phi[i], gamma2[i] - 1.0, e_dot[i], clip2[i])
-        else:
-            # eq. 9: theta = beta1 sig^gamma1(e) + beta2 sig^gamma2(e)
-            theta[i] = theta1 + clipped_power_product(beta2[i], ea, gamma2[i], se, SURFACE_BOUND)
-            # eq. 18: v_z = sat(beta2 gamma2 |e|^(gamma2-1) e_dot, w_bar)
-            v_z[i] = clipped_power_product(beta2[i] * gamma2[i], ea, gamma2[i] - 1.0, e_dot[i], clip2[i])
-        # eq. 19: theta_dot = beta1 gamma1 |e|^(gamma1-1) e_dot + v_z
-        theta_dot[i] = clipped_power_product(beta1[i] * gamma1[i], ea, gamma1[i] - 1.0, e_dot[i],
-                                             SURFACE_BOUND) + v_z[i]
+def nftsm_joint(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
+    """:func:`nftsm_terms` of one joint: ``(theta, theta_dot, v_z)`` from scalars (compiled)."""
+    ea = abs(e)
+    se = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+    theta1 = clipped_power_product(beta1, ea, gamma1, se, SURFACE_BOUND)
+    if ea < phi:
+        # boundary layer: the C1 continuation of sig^gamma2 (never singular), clip kept
+        sig, slope = terminal_layer_terms(e, gamma2, phi)
+        theta = theta1 + beta2 * sig
+        # v_z = sat(beta2 sig_phi'(e) e_dot, clip2), sig_phi' = slope phi^(gamma2-1)
+        v_z = clipped_power_product(beta2 * slope, phi, gamma2 - 1.0, e_dot, clip2)
+    else:
+        # eq. 9: theta = beta1 sig^gamma1(e) + beta2 sig^gamma2(e)
+        theta = theta1 + clipped_power_product(beta2, ea, gamma2, se, SURFACE_BOUND)
+        # eq. 18: v_z = sat(beta2 gamma2 |e|^(gamma2-1) e_dot, w_bar)
+        v_z = clipped_power_product(beta2 * gamma2, ea, gamma2 - 1.0, e_dot, clip2)
+    # eq. 19: theta_dot = beta1 gamma1 |e|^(gamma1-1) e_dot + v_z
+    theta_dot = clipped_power_product(beta1 * gamma1, ea, gamma1 - 1.0, e_dot, SURFACE_BOUND) + v_z
+    return theta, theta_dot, v_z
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -202,13 +201,12 @@ def linear_terms(e, e_dot, Lambda):
     n = e.shape[0]
     theta = np.empty(n)
     theta_dot = np.empty(n)
-    linear_terms_into(e, e_dot, Lambda, theta, theta_dot)
+    for i in range(n):
+        theta[i], theta_dot[i] = linear_joint(e[i], e_dot[i], Lambda[i])
     return theta, theta_dot
 
 
 @numba.njit(cache=True, error_model="numpy")
-def linear_terms_into(e, e_dot, Lambda, theta, theta_dot):
-    """:func:`linear_terms` written into ``theta``, ``theta_dot`` (n,) (no allocation)."""
-    for i in range(e.shape[0]):
-        theta[i] = Lambda[i] * e[i]
-        theta_dot[i] = Lambda[i] * e_dot[i]
+def linear_joint(e, e_dot, Lambda):
+    """:func:`linear_terms` of one joint: ``(Lambda e, Lambda e_dot)`` from scalars (compiled)."""
+    return Lambda * e, Lambda * e_dot
