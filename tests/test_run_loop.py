@@ -4,7 +4,14 @@ for bit: the same states, inputs, signals, and the same message where a run stop
 import numpy as np
 import pytest
 
-from uvms_pin.control import FullNominal, Measurement, NFTSMController, NNController, NoNominal, PDController
+from uvms_pin.control import (
+    FullNominal,
+    Measurement,
+    NFTSMController,
+    NNController,
+    NoNominal,
+    PDController,
+)
 from uvms_pin.errors import SimulationInterrupted
 from uvms_pin.paper import paper_plant, paper_reference
 from uvms_pin.sim.simulate import DivergenceBounds, simulate
@@ -67,7 +74,7 @@ MAKERS = {"PD": PDController, "NN": NNController, "NN-NFTSM": NFTSMController,
 @pytest.mark.parametrize("name", list(MAKERS))
 def test_the_compiled_loop_equals_the_update_trusted_loop_bit_for_bit(setup, name, period):
     plant, ref = setup
-    kw = dict(duration=0.3, control_period=period, initial_offset=[0.05, -0.03, 0.02])
+    kw = {"duration": 0.3, "control_period": period, "initial_offset": [0.05, -0.03, 0.02]}
     fast = simulate(plant, MAKERS[name](), ref, **kw)
     general = simulate(plant, General(MAKERS[name]()), ref, **kw)
     assert_same_runs(fast, general)
@@ -81,7 +88,9 @@ def test_the_compiled_loop_equals_the_update_trusted_loop_bit_for_bit(setup, nam
 
 def test_the_full_nominal_runs_compiled_too(setup):
     plant, ref = setup
-    make = lambda: NFTSMController(nominal=FullNominal(plant))                        # noqa: E731
+    def make():
+        return NFTSMController(nominal=FullNominal(plant))
+
     bound = make().bind(plant.layout)
     assert bound.run_loop(bound.initial_state(), plant.state(np.zeros(3)), ref.sample_many(np.zeros(3)), 1e-3,
                           2) is not None
@@ -115,7 +124,7 @@ def test_run_update_is_update_trusted_step_by_step(setup):
 def test_a_non_finite_reference_stops_both_loops_with_the_same_message(setup, make):
     plant, ref = setup
     bad = NaNReference(ref, 50)
-    kw = dict(duration=0.1, on_divergence="return")
+    kw = {"duration": 0.1, "on_divergence": "return"}
     fast, general = simulate(plant, make(), bad, **kw), simulate(plant, General(make()), bad, **kw)
     assert_same_runs(fast, general)
     assert len(fast) == 50 and fast.meta["cause"] == general.meta["cause"] == "controller"
@@ -124,9 +133,11 @@ def test_a_non_finite_reference_stops_both_loops_with_the_same_message(setup, ma
 
 def test_an_overflowing_pd_command_stops_both_loops_with_the_same_message(setup):
     plant, ref = setup
-    make = lambda: PDController(Kp=1e308, Kd=1e308)                                 # noqa: E731
-    kw = dict(duration=0.05, initial_offset=[-2.0, 0.0, 0.0], on_divergence="return",
-              bounds=DivergenceBounds(q=1e300, v=1e300, I=1e300))
+    def make():
+        return PDController(Kp=1e308, Kd=1e308)
+
+    kw = {"duration": 0.05, "initial_offset": [-2.0, 0.0, 0.0], "on_divergence": "return",
+          "bounds": DivergenceBounds(q=1e300, v=1e300, I=1e300)}
     fast, general = simulate(plant, make(), ref, **kw), simulate(plant, General(make()), ref, **kw)
     assert_same_runs(fast, general)
     assert len(fast) == 0 and "the command is not finite: [inf" in fast.message

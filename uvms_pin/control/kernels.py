@@ -23,7 +23,8 @@ from .surfaces import linear_joint, nftsm_joint
 
 __all__ = ["SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "STATUS_NAMES", "P_ROWS", "cascade_law",
            "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values", "RUN_HEADER",
-           "compiled_entry", "run_layout", "run_measurement", "run_constants", "run_held", "run_record", "run_hold", "cascade_run_step"]
+           "compiled_entry", "run_layout", "run_measurement", "run_constants", "run_held", "run_record", "run_hold",
+           "cascade_run_step"]
 
 #: Signals an RBF input can be built from, each (n,), in the order of the kernel's stack
 #: (``q`` and ``q_d`` in tangent coordinates ``difference(neutral, q)``; ``I`` is the motor current ``z``).
