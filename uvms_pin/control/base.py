@@ -15,7 +15,10 @@ explicit state). The controller is digital: ``period`` is the control period
 (s) over which the caller holds ``u`` and over which the controller advances
 its state (docs/model.md section 6). ``update_trusted`` is the same step
 without the input checks, for a caller that validated the shapes once (the
-simulator).
+simulator). A bound controller may also offer ``run_loop(state, x, reference,
+period, steps)``: the same step compiled for one run of the simulator
+(:class:`RunLoop`, bit for bit the ``update_trusted`` loop); PD, NN and NN-NFTSM
+do (on revolute and prismatic joints with their own nominal models).
 
 Joint errors are taken on the configuration manifold,
 ``e = pinocchio.difference(model, q, q_d)`` (nv,), so that a continuous joint

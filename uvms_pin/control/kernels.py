@@ -6,9 +6,17 @@ ZOH weight update); :class:`~uvms_pin.control.cascade.CascadeNNController`
 prepares its inputs. It is tested against a pure-numpy transcription of the
 equations (tests/test_controllers.py).
 
+The simulator's fast path keeps a run's constants, state, reference and records in
+one float buffer (:func:`run_layout`, :class:`~uvms_pin.control.base.RunLoop`);
+:func:`cascade_run_step` (and :func:`~uvms_pin.control.pd.pd_run_step`) make one
+control step there. The law is written with scalars and offsets into one scratch
+array rather than with array views: in compiled code each view costs two atomic
+reference counts, which were a third of the law's time.
+
 Numba's on-disk cache (``cache=True``) keys a kernel on its own file only: after
 editing ``surfaces.py`` or ``rbf.py`` (which the kernel inlines), delete the
-``*.nbi``/``*.nbc`` files in ``uvms_pin/**/__pycache__`` or touch this file.
+``*.nbi``/``*.nbc`` files in ``uvms_pin/**/__pycache__`` or touch this file (and
+``pd.py`` after editing the ``run_*`` helpers here, which ``pd_run_step`` inlines).
 """
 
 from __future__ import annotations
@@ -142,6 +150,8 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
     W1n, W2n : ndarray (p1, n), (p2, n)
         Output: weights at the end of the period; column ``i`` equals that of
         ``W1``, ``W2`` where ``|u_i|`` exceeds the freeze level packed in ``params``.
+        They may be ``W1``, ``W2`` themselves (an update in place, same result: each
+        weight is read before it is written).
 
     Returns
     -------

@@ -18,6 +18,12 @@ input the plant received from there on (``u``, after the drive's limits) and
 the one commanded (``u_cmd``), the references there, and the controller's
 signals after its update there.
 
+A bound controller may offer ``run_loop``: its control step compiled for the run
+(:class:`~uvms_pin.control.base.RunLoop`, one compiled call per control instant,
+no per-step Python objects). The simulator takes it when the plant has a compiled
+stepper and the drive has no limits; the results are those of the
+``update_trusted`` loop to the last bit.
+
 A run that leaves the valid region (a non-finite state, or a state beyond the
 stated bounds) stops; with ``on_divergence="raise"`` (default) a
 :class:`~uvms_pin.errors.SimulationDiverged` carries the Results up to the
@@ -114,6 +120,7 @@ def _quantity(i: int, layout, x: np.ndarray, bound: np.ndarray) -> str:
 
 
 def _controller_failure(t: float, exc: BaseException) -> str:
+    """The message of a controller that failed at ``t`` with ``exc``."""
     return f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}"
 
 
@@ -317,16 +324,15 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
                 if k % m == 0:
                     try:
                         code = run_update(k)
+                        if code:
+                            raise run.error(code)
                     except (ParameterError, KeyboardInterrupt):
                         raise
-                    except Exception as exc:
+                    except Exception as exc:      # the controller failed: like a divergence, keep the run so far
                         if caused_by_interrupt(exc):
                             raise
-                        code, err = -1, exc
-                    if code:
-                        err = run.error(code) if code > 0 else err
                         status, last, info_cause = "diverged", k - 1, "controller"
-                        message = _controller_failure(t_list[k], err)
+                        message = _controller_failure(t_list[k], exc)
                         break
                 else:
                     run.hold(k)
