@@ -257,8 +257,12 @@ RUN_HEADER = 12
 def compiled_entry(kernel, *args):
     """``kernel``'s compiled function for the types of ``args`` (``Dispatcher.compile``, from numba's cache
     when it is there), to be called without the dispatcher's per-call type resolution (~25 ns per
-    argument); only ever with arguments of exactly these types (it does not check them)."""
-    return kernel.compile(tuple(numba.typeof(a) for a in args))
+    argument); only ever with arguments of exactly these types (it does not check them). With
+    ``NUMBA_DISABLE_JIT=1`` the kernel is a Python function and is returned as it is."""
+    compile_for = getattr(kernel, "compile", None)
+    if compile_for is None:
+        return kernel
+    return compile_for(tuple(numba.typeof(a) for a in args))
 
 
 def run_layout(nq, nv, nu, ns, n_const, n_state, steps, period):
