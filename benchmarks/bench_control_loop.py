@@ -3,8 +3,8 @@
     PYTHONPATH=$PWD python benchmarks/bench_control_loop.py [--rounds 7]
 
 For each controller of examples/scenarios/paper.toml (PD, NN, NN-NFTSM; RK4, dt = control
-period = 1 ms): the cost of one more step of ``simulate`` (a 2.0 s run minus a 0.5 s run, best of
-the rounds), of the plant's stepper alone on the same plant (``fast.step``, 4 RK4 stages), of the
+period = 1 ms): the cost of one more step of ``simulate`` (a 5.0 s run minus a 1.0 s run, best of
+the rounds, in CPU time of the thread), of the plant's stepper alone on the same plant (``fast.step``, 4 RK4 stages), of the
 compiled control step the simulator calls (``run.update``) and of the public ``update_trusted``.
 "controller + loop" is the simulate step minus the stepper alone.
 """
@@ -27,12 +27,13 @@ SCENARIO = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "pap
 
 
 def best(fn, rounds: int, n: int) -> float:
-    """Best of ``rounds`` of ``fn()`` divided by ``n`` (microseconds)."""
+    """Best of ``rounds`` of ``fn()`` divided by ``n`` (microseconds of this thread's CPU time: a busy
+    machine's other processes do not count)."""
     out = float("inf")
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         fn()
-        out = min(out, time.perf_counter() - t0)
+        out = min(out, time.thread_time() - t0)
     return out / n * 1e6
 
 
@@ -72,7 +73,7 @@ def measure(sc, ctrl, refs, x0, rounds: int):
         up.simulate(plant, ctrl, sc.reference, **dict(sc.simulate_kwargs, duration=duration))
 
     run(0.01)
-    step = (best(lambda: run(2.0), rounds, 1) - best(lambda: run(0.5), rounds, 1)) / 1500
+    step = (best(lambda: run(5.0), rounds, 1) - best(lambda: run(1.0), rounds, 1)) / 4000
     bound = ctrl.bind(plant.layout)
     state = bound.initial_state()
     x = x0.copy()

@@ -305,7 +305,7 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     every = max(1, (steps + 1) // 100)
     u = u_cmd = np.zeros(nu)
     t_list = ts.tolist()                     # Python floats: cheaper arithmetic in the hot loop
-    refs = list(zip(Qd, Vd, Ad))             # row views, made once
+    refs = list(zip(Qd, Vd, Ad)) if run is None else None   # row views, made once (0.25 us a row)
     i_v, i_z = nq, nq + nv
     t0 = time.perf_counter()
     k = 0
