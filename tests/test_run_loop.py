@@ -4,14 +4,8 @@ for bit: the same states, inputs, signals, and the same message where a run stop
 import numpy as np
 import pytest
 
-from uvms_pin.control import (
-    FullNominal,
-    Measurement,
-    NFTSMController,
-    NNController,
-    NoNominal,
-    PDController,
-)
+from uvms_pin import MotorParams
+from uvms_pin.control import FullNominal, Measurement, NFTSMController, NNController, NoNominal, PDController
 from uvms_pin.errors import SimulationInterrupted
 from uvms_pin.paper import paper_plant, paper_reference
 from uvms_pin.sim.simulate import DivergenceBounds, simulate
@@ -84,6 +78,20 @@ def test_the_compiled_loop_equals_the_update_trusted_loop_bit_for_bit(setup, nam
     bound = MAKERS[name]().bind(plant.layout)                        # the fast run took the compiled loop
     assert bound.run_loop(bound.initial_state(), plant.state(np.zeros(3)), ref.sample_many(np.zeros(3)), period,
                           2) is not None
+
+
+@pytest.mark.parametrize("make", [PDController, NFTSMController], ids=["PD", "NN-NFTSM"])
+def test_a_voltage_limit_runs_compiled_and_equals_the_drive_of_the_update_trusted_loop(make):
+    """The drive's voltage limit is applied in the compiled loop (U clipped, U_cmd not); a current
+    limit keeps the update_trusted loop (its drive predicts the period with the plant)."""
+    limited = paper_plant(motors=MotorParams(n=3, u_max=[24.0, 30.0, 12.0]))
+    ref = paper_reference(limited.arm.copy())
+    kw = {"duration": 0.2, "control_period": 2e-3, "initial_offset": [0.1, -0.05, 0.05]}
+    fast = simulate(limited, make(), ref, **kw)
+    assert_same_runs(fast, simulate(limited, General(make()), ref, **kw))
+    lim = np.array([24.0, 30.0, 12.0])
+    assert np.abs(fast.u_cmd[:, 0]).max() > 24.0 and np.any(fast.u != fast.u_cmd)
+    assert fast.u.tobytes() == np.clip(fast.u_cmd, -lim, lim).tobytes()
 
 
 def test_the_full_nominal_runs_compiled_too(setup):

@@ -12,8 +12,9 @@ from uvms_pin.errors import ParameterError
 #: Kernels every paper run and every UVMS run call (plant, hydrodynamics, controllers, thrusters): the paper's
 #: controllers run through their compiled loop (``*_run_step``), the UVMS arm controllers through their laws.
 EXPECTED = ("uvms_pin.plant.kernels.rk4_stage",
-            "uvms_pin.plant.kernels.hydro_terms", "uvms_pin.control.pd.pd_law", "uvms_pin.control.kernels.cascade_law",
-            "uvms_pin.control.pd.pd_run_step", "uvms_pin.control.kernels.cascade_run_step",
+            "uvms_pin.plant.kernels.hydro_terms", "uvms_pin.control.kernels.pd_law",
+            "uvms_pin.control.kernels.cascade_law", "uvms_pin.control.kernels.pd_run_step",
+            "uvms_pin.control.kernels.cascade_run_step",
             "uvms_pin.control.vehicle_kernels.station_law", "uvms_pin.physics.thrusters.poly_thrusts")
 
 
@@ -29,7 +30,7 @@ def test_warmup_runs_both_scenarios_and_names_the_kernels(capsys):
 
 def test_compiled_kernels_count_each_signature_once():
     kernels = warm_up([paper_spec().select(["PD"])], steps=2, say=lambda s: None)
-    assert "uvms_pin.plant.kernels.rk4_stage" in kernels and "uvms_pin.control.pd.pd_run_step" in kernels
+    assert "uvms_pin.plant.kernels.rk4_stage" in kernels and "uvms_pin.control.kernels.pd_run_step" in kernels
     assert kernels == compiled_kernels()
     for name, (new, cached) in kernels.items():
         assert new >= 0 and cached >= 0 and new + cached >= 1, name

@@ -164,7 +164,7 @@ class RunLoop:
 
     :func:`~uvms_pin.sim.simulate.simulate` asks a bound controller for one with
     ``bound.run_loop(state, x, (Q_d, V_d, A_d), period, steps)`` when the plant has a compiled
-    stepper whose state ``x`` it overwrites in place and the drive has no limits; a controller
+    stepper whose state ``x`` it overwrites in place and the drive has no current limit; a controller
     without ``run_loop`` (or one that returns None) runs through :meth:`BoundController.update_trusted`.
     The run owns one float buffer (a copy of the law's constants, the state, the reference, the
     records), so that each control step is one or two compiled calls with a few arguments; its
@@ -192,7 +192,9 @@ class RunLoop:
     buffer : ndarray
         The run buffer (layout: :func:`~uvms_pin.control.kernels.run_layout`).
     u : ndarray (nu,)
-        The command held since the last control instant (a view of the buffer, passed to the stepper).
+        The input held since the last control instant (a view of the buffer, passed to the stepper).
+    u_max : ndarray (nu,)
+        The drive's voltage limit (inf: none; see :meth:`limit_voltage`).
     U, U_cmd : ndarray (steps + 1, nu)
         Applied and commanded inputs per row (views; NaN until written).
     S : ndarray (steps + 1, ns)
@@ -214,8 +216,7 @@ class RunLoop:
         header, size = run_layout(nq, nv, nu, ns, constants.size, n_state, steps, float(period))
         buf = np.empty(size)
         buf[:RUN_HEADER] = header
-        o = iter(int(h) for h in header[4:11])
-        o_const, o_state, o_u, o_ref, o_rec, o_cmd, o_sig = o
+        o_const, o_state, o_u, o_max, o_ref, o_rec, o_cmd, o_sig = (int(h) for h in header[4:12])
         buf[o_const:o_state] = constants
         self.state, o = [], o_state
         for a in state:
@@ -226,6 +227,8 @@ class RunLoop:
         self.state = tuple(self.state)
         self.u = buf[o_u:o_u + nu]
         self.u[:] = 0.0
+        self.u_max = buf[o_max:o_max + nu]
+        self.u_max[:] = np.inf
         ref = buf[o_ref:o_rec].reshape(rows, nq + 2 * nv)
         ref[:, :nq], ref[:, nq:nq + nv], ref[:, nq + nv:] = Q_d, V_d, A_d
         self.U = buf[o_rec:o_cmd].reshape(rows, nu)
@@ -237,6 +240,10 @@ class RunLoop:
         self.buffer = buf
         self.update = None
         self._messages = {}
+
+    def limit_voltage(self, u_max):
+        """Apply the drive's voltage limit ``|u| <= u_max`` (float or (nu,), V; inf: none) to ``u`` and ``U``."""
+        self.u_max[:] = u_max
 
     def hold(self, k: int):
         """Row ``k`` of ``U``, ``U_cmd``, ``S`` := row ``k - 1`` (a step between control instants)."""

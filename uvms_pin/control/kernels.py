@@ -1,4 +1,7 @@
-"""The compiled kernel of the cascade RBF-NN law (docs/model.md section 5) and its parameter packing.
+"""The compiled kernels of the controllers' laws (docs/model.md section 5): PD, the cascade RBF-NN law and its
+parameter packing, and the steps of the simulator's compiled loop.
+
+:func:`pd_law` is ``u = K_p e + K_d e_dot`` (:class:`~uvms_pin.control.pd.PDController`).
 
 :func:`cascade_law` is the whole arithmetic of one control step of the NN and
 NN-NFTSM controllers (the law, the surfaces, the two networks and the exact
@@ -8,15 +11,16 @@ equations (tests/test_controllers.py).
 
 The simulator's fast path keeps a run's constants, state, reference and records in
 one float buffer (:func:`run_layout`, :class:`~uvms_pin.control.base.RunLoop`);
-:func:`cascade_run_step` (and :func:`~uvms_pin.control.pd.pd_run_step`) make one
-control step there. The law is written with scalars and offsets into one scratch
-array rather than with array views: in compiled code each view costs two atomic
-reference counts, which were a third of the law's time.
+:func:`cascade_run_step` and :func:`pd_run_step` make one control step there (in
+this file, with the buffer's layout: numba's cache keys a kernel on its own file,
+so a step cached elsewhere could keep an old layout). The cascade law is written
+with scalars and offsets into one scratch array rather than with array views: in
+compiled code each view costs two atomic reference counts, which were a third of
+the law's time.
 
 Numba's on-disk cache (``cache=True``) keys a kernel on its own file only: after
 editing ``surfaces.py`` or ``rbf.py`` (which the kernel inlines), delete the
-``*.nbi``/``*.nbc`` files in ``uvms_pin/**/__pycache__`` or touch this file (and
-``pd.py`` after editing the ``run_*`` helpers here, which ``pd_run_step`` inlines).
+``*.nbi``/``*.nbc`` files in ``uvms_pin/**/__pycache__`` or touch this file.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from .surfaces import linear_joint, nftsm_joint
 __all__ = ["SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "STATUS_NAMES", "P_ROWS", "cascade_law",
            "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values", "RUN_HEADER",
            "compiled_entry", "run_layout", "run_measurement", "run_constants", "run_held", "run_record", "run_hold",
-           "cascade_run_step"]
+           "cascade_run_step", "pd_law", "pd_run_step"]
 
 #: Signals an RBF input can be built from, each (n,), in the order of the kernel's stack
 #: (``q`` and ``q_d`` in tangent coordinates ``difference(neutral, q)``; ``I`` is the motor current ``z``).
@@ -100,6 +104,30 @@ def frobenius_norms(W1, W2):
     for w in W2.flat:
         b += w * w
     return math.sqrt(a), math.sqrt(b)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def pd_law(q, v, z, q_d, v_d, e, K):
+    """``u = Kp e + Kd e_dot`` (n,) with ``e_dot = q_dot_d - q_dot`` (compiled).
+
+    ``e`` is the joint error (n,), or empty: then ``e = q_d - q`` is formed here
+    (revolute and prismatic joints). ``K`` (2, n) holds the rows ``Kp`` and ``Kd``.
+
+    Returns ``(u, status)``: status 0 ok, 1 non-finite measurement, 2 non-finite reference.
+    """
+    n = v.shape[0]
+    if not (all_finite_values(q) and all_finite_values(v) and all_finite_values(z) and all_finite_values(e)):
+        return np.empty(0), 1
+    if not (all_finite_values(q_d) and all_finite_values(v_d)):
+        return np.empty(0), 2
+    u = np.empty(n)
+    if e.shape[0] == 0:
+        for i in range(n):
+            u[i] = K[0, i] * (q_d[i] - q[i]) + K[1, i] * (v_d[i] - v[i])  # u = Kp e + Kd e_dot
+    else:
+        for i in range(n):
+            u[i] = K[0, i] * e[i] + K[1, i] * (v_d[i] - v[i])
+    return u, 0
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -247,11 +275,12 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
 
 # -- the run buffer of a controller's compiled loop (uvms_pin.control.base.RunLoop) -----------------
 # One float array per run: this header, the law's constants, its state (e.g. W1_hat then W2_hat,
-# updated in place), the held command u (nu,), the reference rows [q_d, v_d, a_d] (steps + 1, nq + 2 nv)
-# and the records U, U_cmd (steps + 1, nu) and S (steps + 1, ns). Offsets are stored as floats (exact).
-_R_NQ, _R_NV, _R_NU, _R_NS, _R_CONST, _R_STATE, _R_U, _R_REF, _R_UREC, _R_UCMD, _R_SREC, _R_T = range(12)
+# updated in place), the held input u (nu,), the drive's voltage limit u_max (nu,; inf: none), the
+# reference rows [q_d, v_d, a_d] (steps + 1, nq + 2 nv) and the records U, U_cmd (steps + 1, nu) and
+# S (steps + 1, ns). Offsets are stored as floats (exact).
+_R_NQ, _R_NV, _R_NU, _R_NS, _R_CONST, _R_STATE, _R_U, _R_UMAX, _R_REF, _R_UREC, _R_UCMD, _R_SREC, _R_T = range(13)
 #: Entries of the run buffer's header.
-RUN_HEADER = 12
+RUN_HEADER = 13
 
 
 def compiled_entry(kernel, *args):
@@ -268,7 +297,7 @@ def compiled_entry(kernel, *args):
 def run_layout(nq, nv, nu, ns, n_const, n_state, steps, period):
     """``(header (RUN_HEADER,), total size)`` of a run buffer (the layout in the comment above)."""
     rows = steps + 1
-    sizes = (n_const, n_state, nu, rows * (nq + 2 * nv), rows * nu, rows * nu, rows * ns)
+    sizes = (n_const, n_state, nu, nu, rows * (nq + 2 * nv), rows * nu, rows * nu, rows * ns)
     offsets, o = [], RUN_HEADER
     for size in sizes:
         offsets.append(o)
@@ -301,18 +330,25 @@ def run_held(buf):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def run_record(buf, k, u):
-    """Store the command ``u`` as the held input and as row ``k`` of ``U`` and ``U_cmd`` (no drive limits);
-    ``u`` may be the held input itself."""
+def run_record(buf, k, u_cmd):
+    """Row ``k`` of ``U_cmd`` := the command ``u_cmd``; the held input and row ``k`` of ``U`` := what the drive
+    applies, ``clip(u_cmd, -u_max, u_max)`` (``u_cmd`` itself where ``u_max`` is inf). ``u_cmd`` may be
+    the held input itself."""
     nu = int(buf[_R_NU])
     o_u = int(buf[_R_U])
+    o_max = int(buf[_R_UMAX])
     o_rec = int(buf[_R_UREC]) + k * nu
     o_cmd = int(buf[_R_UCMD]) + k * nu
     for i in range(nu):
-        ui = u[i]
+        ui = u_cmd[i]
+        buf[o_cmd + i] = ui
+        hi = buf[o_max + i]
+        if ui > hi:             # the drive's voltage limit (uvms_pin.sim.drive.Drive.clip)
+            ui = hi
+        elif ui < -hi:
+            ui = -hi
         buf[o_u + i] = ui
         buf[o_rec + i] = ui
-        buf[o_cmd + i] = ui
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -323,6 +359,25 @@ def run_hold(buf, k):
     for o, w in ((int(buf[_R_UREC]), nu), (int(buf[_R_UCMD]), nu), (int(buf[_R_SREC]), ns)):
         for i in range(w):
             buf[o + k * w + i] = buf[o + (k - 1) * w + i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def pd_run_step(buf, x, k):
+    """One control step of :func:`pd_law` in a run buffer at row ``k`` (revolute/prismatic joints).
+
+    The gains ``K`` (2, n) are the buffer's constants. Returns pd_law's status, or 3 when the
+    command is not finite (its value is then the buffer's held ``u``); row ``k`` is written on 0.
+    """
+    q, v, z, q_d, v_d, _ = run_measurement(buf, x, k)
+    n = v.shape[0]
+    u, status = pd_law(q, v, z, q_d, v_d, buf[0:0], run_constants(buf).reshape((2, n)))
+    if status:
+        return status
+    if not all_finite_values(u):
+        run_held(buf)[:] = u
+        return 3
+    run_record(buf, k, u)
+    return 0
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -7,68 +7,14 @@ revolute joints), ``e_dot = q_dot_d - q_dot``.
 
 from __future__ import annotations
 
-import math
-
-import numba
 import numpy as np
 
 from ..errors import ParameterError, StateError
 from .base import NO_ERROR, ControllerBase, PDState, RunLoop, check_size, declared_size, listed
 from .gains import PDGains, gains_from_keywords
-from .kernels import all_finite_values, compiled_entry, run_constants, run_held, run_measurement, run_record
+from .kernels import compiled_entry, pd_law, pd_run_step
 
 __all__ = ["PDController", "pd_law", "pd_run_step"]
-
-
-@numba.njit(cache=True)
-def pd_law(q, v, z, q_d, v_d, e, K):
-    """``u = Kp e + Kd e_dot`` (n,) with ``e_dot = q_dot_d - q_dot`` (compiled).
-
-    ``e`` is the joint error (n,), or empty: then ``e = q_d - q`` is formed here
-    (revolute and prismatic joints). ``K`` (2, n) holds the rows ``Kp`` and ``Kd``.
-
-    Returns ``(u, status)``: status 0 ok, 1 non-finite measurement, 2 non-finite reference.
-    """
-    n = v.shape[0]
-    if not (_finite(q) and _finite(v) and _finite(z) and _finite(e)):
-        return np.empty(0), 1
-    if not (_finite(q_d) and _finite(v_d)):
-        return np.empty(0), 2
-    u = np.empty(n)
-    if e.shape[0] == 0:
-        for i in range(n):
-            u[i] = K[0, i] * (q_d[i] - q[i]) + K[1, i] * (v_d[i] - v[i])  # u = Kp e + Kd e_dot
-    else:
-        for i in range(n):
-            u[i] = K[0, i] * e[i] + K[1, i] * (v_d[i] - v[i])
-    return u, 0
-
-
-@numba.njit(cache=True)
-def pd_run_step(buf, x, k):
-    """One control step of :func:`pd_law` in a run buffer at row ``k`` (revolute/prismatic joints).
-
-    The gains ``K`` (2, n) are the buffer's constants. Returns pd_law's status, or 3 when the
-    command is not finite (its value is then the buffer's held ``u``); row ``k`` is written on 0.
-    """
-    q, v, z, q_d, v_d, _ = run_measurement(buf, x, k)
-    n = v.shape[0]
-    u, status = pd_law(q, v, z, q_d, v_d, buf[0:0], run_constants(buf).reshape((2, n)))
-    if status:
-        return status
-    if not all_finite_values(u):
-        run_held(buf)[:] = u
-        return 3
-    run_record(buf, k, u)
-    return 0
-
-
-@numba.njit(cache=True)
-def _finite(a):
-    for x in a:
-        if not math.isfinite(x):
-            return False
-    return True
 
 
 class PDController(ControllerBase):

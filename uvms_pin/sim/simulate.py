@@ -21,7 +21,7 @@ signals after its update there.
 A bound controller may offer ``run_loop``: its control step compiled for the run
 (:class:`~uvms_pin.control.base.RunLoop`, one compiled call per control instant,
 no per-step Python objects). The simulator takes it when the plant has a compiled
-stepper and the drive has no limits; the results are those of the
+stepper and the drive has no current limit; the results are those of the
 ``update_trusted`` loop to the last bit.
 
 A run that leaves the valid region (a non-finite state, or a state beyond the
@@ -289,10 +289,12 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     signal_names = tuple(bound.signals(state))
     run = None
     make_run = getattr(bound, "run_loop", None)
-    if fast is not None and passthrough and make_run is not None:
+    if fast is not None and not drive.limits_current and make_run is not None:
         run = make_run(state, fast.x, (Qd, Vd, Ad), T, steps)   # the controller's compiled fast path
-        if run is not None and run.signal_names != signal_names:
+        if run is not None and (run.signal_names != signal_names or np.shape(drive.u_max) not in ((), u_shape)):
             run = None
+        if run is not None:
+            run.limit_voltage(drive.u_max)
     if run is not None:
         U, Ucmd, S = run.U, run.U_cmd, run.S
     else:
@@ -318,7 +320,8 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     try:
         if run is not None:
             # The compiled loop: each control step is the controller's run.update(k), which reads x and
-            # the reference row k and writes u, the rows U[k], U_cmd[k], S[k] (no drive limits here).
+            # the reference row k and writes u (the command within the drive's voltage limit), the rows
+            # U[k], U_cmd[k] and S[k].
             run_update, u = run.update, run.u
             for k in range(steps + 1):
                 if k % m == 0:
