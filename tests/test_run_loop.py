@@ -4,7 +4,7 @@ for bit: the same states, inputs, signals, and the same message where a run stop
 import numpy as np
 import pytest
 
-from uvms_pin import MotorParams
+from uvms_pin import DirectTorque, MotorParams
 from uvms_pin.control import FullNominal, Measurement, NFTSMController, NNController, NoNominal, PDController
 from uvms_pin.errors import SimulationInterrupted
 from uvms_pin.paper import paper_plant, paper_reference
@@ -92,6 +92,17 @@ def test_a_voltage_limit_runs_compiled_and_equals_the_drive_of_the_update_truste
     lim = np.array([24.0, 30.0, 12.0])
     assert np.abs(fast.u_cmd[:, 0]).max() > 24.0 and np.any(fast.u != fast.u_cmd)
     assert fast.u.tobytes() == np.clip(fast.u_cmd, -lim, lim).tobytes()
+
+
+def test_pd_on_direct_torque_runs_compiled_too(setup):
+    """No actuator state (nz = 0) and a torque limit: the same rows as the update_trusted loop."""
+    plant, ref = setup
+    torque = plant.replace(actuation=DirectTorque(tau_max=[30.0, 4.0, 5.0]))
+    assert torque.layout.nz == 0
+    kw = {"duration": 0.2, "initial_offset": [0.1, -0.05, 0.05]}
+    fast = simulate(torque, PDController(), ref, **kw)
+    assert_same_runs(fast, simulate(torque, General(PDController()), ref, **kw))
+    assert fast.z.shape == (201, 0) and np.any(fast.u != fast.u_cmd)
 
 
 def test_the_full_nominal_runs_compiled_too(setup):
