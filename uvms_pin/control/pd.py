@@ -7,48 +7,14 @@ revolute joints), ``e_dot = q_dot_d - q_dot``.
 
 from __future__ import annotations
 
-import math
-
-import numba
 import numpy as np
 
 from ..errors import ParameterError, StateError
-from .base import NO_ERROR, ControllerBase, PDState, check_size, declared_size, listed
+from .base import NO_ERROR, ControllerBase, PDState, RunLoop, check_size, declared_size, listed
 from .gains import PDGains, gains_from_keywords
+from .kernels import compiled_entry, pd_law, pd_run_step
 
-__all__ = ["PDController", "pd_law"]
-
-
-@numba.njit(cache=True)
-def pd_law(q, v, z, q_d, v_d, e, K):
-    """``u = Kp e + Kd e_dot`` (n,) with ``e_dot = q_dot_d - q_dot`` (compiled).
-
-    ``e`` is the joint error (n,), or empty: then ``e = q_d - q`` is formed here
-    (revolute and prismatic joints). ``K`` (2, n) holds the rows ``Kp`` and ``Kd``.
-
-    Returns ``(u, status)``: status 0 ok, 1 non-finite measurement, 2 non-finite reference.
-    """
-    n = v.shape[0]
-    if not (_finite(q) and _finite(v) and _finite(z) and _finite(e)):
-        return np.empty(0), 1
-    if not (_finite(q_d) and _finite(v_d)):
-        return np.empty(0), 2
-    u = np.empty(n)
-    if e.shape[0] == 0:
-        for i in range(n):
-            u[i] = K[0, i] * (q_d[i] - q[i]) + K[1, i] * (v_d[i] - v[i])  # u = Kp e + Kd e_dot
-    else:
-        for i in range(n):
-            u[i] = K[0, i] * e[i] + K[1, i] * (v_d[i] - v[i])
-    return u, 0
-
-
-@numba.njit(cache=True)
-def _finite(a):
-    for x in a:
-        if not math.isfinite(x):
-            return False
-    return True
+__all__ = ["PDController", "pd_law", "pd_run_step"]
 
 
 class PDController(ControllerBase):
@@ -142,6 +108,23 @@ class PDController(ControllerBase):
         if status:
             raise StateError("PD: non-finite entries in " + ("meas" if status == 1 else "ref"))
         return u, state
+
+    def run_loop(self, state, x, reference, period, steps):
+        """The simulator's fast path: :meth:`update_trusted` for one run, compiled (:class:`RunLoop`).
+
+        ``x`` is the measured state ``[q, v, z]`` that the stepper overwrites in place; ``reference``
+        is ``(Q_d, V_d, A_d)``, each (steps + 1, n). Returns None unless every joint is revolute or
+        prismatic (then the simulator calls :meth:`update_trusted`).
+        """
+        if not self.geometry.euclidean:
+            return None
+        run = RunLoop(self._K, (), self.n, (), reference, period, steps)
+        buf = run.buffer
+        law = compiled_entry(pd_run_step, buf, x, 0)
+        run.update = lambda k: law(buf, x, k)
+        run.on_error({1: "PD: non-finite entries in meas", 2: "PD: non-finite entries in ref",
+                      3: lambda: f"the command is not finite: {run.u.tolist()}"})
+        return run
 
     def signals(self, state) -> dict:
         """``{}``: PD has no internal signals."""

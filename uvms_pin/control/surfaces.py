@@ -34,7 +34,7 @@ import numba
 import numpy as np
 
 __all__ = ["FTSM_BOUND", "SURFACE_BOUND", "clipped_power_product", "terminal_layer_terms", "nftsm_terms",
-           "linear_terms"]
+           "nftsm_joint", "linear_terms", "linear_joint"]
 
 #: Default clip (finite) of the unsaturated FTSM term ``beta2 gamma2 |e|^(gamma2-1) e_dot`` (1/s * rad/s).
 FTSM_BOUND = 1e100
@@ -42,7 +42,7 @@ FTSM_BOUND = 1e100
 SURFACE_BOUND = 1e100
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def clipped_power_product(c, x_abs, k, d, bound):
     """``clip(c * x_abs**k * d, -bound, bound)``, never inf or NaN (compiled, scalar).
 
@@ -92,7 +92,7 @@ def clipped_power_product(c, x_abs, k, d, bound):
     return val
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def terminal_layer_terms(e, gamma2, phi):
     """The terminal term inside its boundary layer ``|e| < phi`` (compiled, scalar).
 
@@ -131,7 +131,7 @@ def terminal_layer_terms(e, gamma2, phi):
     return sig, (2.0 - gamma2) - 2.0 * (1.0 - gamma2) * r
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
     """NFTSM surface terms per joint (docs/model.md sec. 5, paper eq. 9 and 18-19).
 
@@ -168,34 +168,45 @@ def nftsm_terms(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
     theta_dot = np.empty(n)
     v_z = np.empty(n)
     for i in range(n):
-        ei = e[i]
-        ea = abs(ei)
-        se = 1.0 if ei > 0.0 else (-1.0 if ei < 0.0 else 0.0)
-        theta1 = clipped_power_product(beta1[i], ea, gamma1[i], se, SURFACE_BOUND)
-        if ea < phi[i]:
-            # boundary layer: the C1 continuation of sig^gamma2 (never singular), clip kept
-            sig, slope = terminal_layer_terms(ei, gamma2[i], phi[i])
-            theta[i] = theta1 + beta2[i] * sig
-            # v_z = sat(beta2 sig_phi'(e) e_dot, clip2), sig_phi' = slope phi^(gamma2-1)
-            v_z[i] = clipped_power_product(beta2[i] * slope, phi[i], gamma2[i] - 1.0, e_dot[i], clip2[i])
-        else:
-            # eq. 9: theta = beta1 sig^gamma1(e) + beta2 sig^gamma2(e)
-            theta[i] = theta1 + clipped_power_product(beta2[i], ea, gamma2[i], se, SURFACE_BOUND)
-            # eq. 18: v_z = sat(beta2 gamma2 |e|^(gamma2-1) e_dot, w_bar)
-            v_z[i] = clipped_power_product(beta2[i] * gamma2[i], ea, gamma2[i] - 1.0, e_dot[i], clip2[i])
-        # eq. 19: theta_dot = beta1 gamma1 |e|^(gamma1-1) e_dot + v_z
-        theta_dot[i] = clipped_power_product(beta1[i] * gamma1[i], ea, gamma1[i] - 1.0, e_dot[i],
-                                             SURFACE_BOUND) + v_z[i]
+        theta[i], theta_dot[i], v_z[i] = nftsm_joint(e[i], e_dot[i], beta1[i], beta2[i], gamma1[i], gamma2[i],
+                                                     clip2[i], phi[i])
     return theta, theta_dot, v_z
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
+def nftsm_joint(e, e_dot, beta1, beta2, gamma1, gamma2, clip2, phi):
+    """:func:`nftsm_terms` of one joint: ``(theta, theta_dot, v_z)`` from scalars (compiled)."""
+    ea = abs(e)
+    se = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+    theta1 = clipped_power_product(beta1, ea, gamma1, se, SURFACE_BOUND)
+    if ea < phi:
+        # boundary layer: the C1 continuation of sig^gamma2 (never singular), clip kept
+        sig, slope = terminal_layer_terms(e, gamma2, phi)
+        theta = theta1 + beta2 * sig
+        # v_z = sat(beta2 sig_phi'(e) e_dot, clip2), sig_phi' = slope phi^(gamma2-1)
+        v_z = clipped_power_product(beta2 * slope, phi, gamma2 - 1.0, e_dot, clip2)
+    else:
+        # eq. 9: theta = beta1 sig^gamma1(e) + beta2 sig^gamma2(e)
+        theta = theta1 + clipped_power_product(beta2, ea, gamma2, se, SURFACE_BOUND)
+        # eq. 18: v_z = sat(beta2 gamma2 |e|^(gamma2-1) e_dot, w_bar)
+        v_z = clipped_power_product(beta2 * gamma2, ea, gamma2 - 1.0, e_dot, clip2)
+    # eq. 19: theta_dot = beta1 gamma1 |e|^(gamma1-1) e_dot + v_z
+    theta_dot = clipped_power_product(beta1 * gamma1, ea, gamma1 - 1.0, e_dot, SURFACE_BOUND) + v_z
+    return theta, theta_dot, v_z
+
+
+@numba.njit(cache=True, error_model="numpy")
 def linear_terms(e, e_dot, Lambda):
     """Linear surface (NN): ``theta = Lambda e``, ``theta_dot = Lambda e_dot``; arrays (n,)."""
     n = e.shape[0]
     theta = np.empty(n)
     theta_dot = np.empty(n)
     for i in range(n):
-        theta[i] = Lambda[i] * e[i]
-        theta_dot[i] = Lambda[i] * e_dot[i]
+        theta[i], theta_dot[i] = linear_joint(e[i], e_dot[i], Lambda[i])
     return theta, theta_dot
+
+
+@numba.njit(cache=True, error_model="numpy")
+def linear_joint(e, e_dot, Lambda):
+    """:func:`linear_terms` of one joint: ``(Lambda e, Lambda e_dot)`` from scalars (compiled)."""
+    return Lambda * e, Lambda * e_dot
