@@ -30,6 +30,7 @@ import math
 import numba
 import numpy as np
 
+from ..plant.kernels import compiled_entry
 from .rbf import gaussian_rbf_flat
 from .surfaces import linear_joint, nftsm_joint
 
@@ -281,17 +282,6 @@ def cascade_law(q, v, z, q_d, v_d, a_d, e_in, M, C, g, W1, W2, params, T, u, W1n
 _R_NQ, _R_NV, _R_NU, _R_NS, _R_CONST, _R_STATE, _R_U, _R_UMAX, _R_REF, _R_UREC, _R_UCMD, _R_SREC, _R_T = range(13)
 #: Entries of the run buffer's header.
 RUN_HEADER = 13
-
-
-def compiled_entry(kernel, *args):
-    """``kernel``'s compiled function for the types of ``args`` (``Dispatcher.compile``, from numba's cache
-    when it is there), to be called without the dispatcher's per-call type resolution (~25 ns per
-    argument); only ever with arguments of exactly these types (it does not check them). With
-    ``NUMBA_DISABLE_JIT=1`` the kernel is a Python function and is returned as it is."""
-    compile_for = getattr(kernel, "compile", None)
-    if compile_for is None:
-        return kernel
-    return compile_for(tuple(numba.typeof(a) for a in args))
 
 
 def run_layout(nq, nv, nu, ns, n_const, n_state, steps, period):

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -105,6 +106,17 @@ def pack_hulls(hulls) -> np.ndarray:
                                    np.asarray(Dq, float).ravel(), np.asarray(rB, float).ravel(),
                                    [float(B), float(V), 0.0]]))
     return np.concatenate(out) if out else np.zeros(0)
+
+
+def compiled_entry(kernel, *args):
+    """``kernel``'s compiled function for the types of ``args`` (``Dispatcher.compile``, from numba's cache
+    when it is there), to be called without the dispatcher's per-call type resolution (~25 ns per
+    argument); only ever with arguments of exactly these types (it does not check them). With
+    ``NUMBA_DISABLE_JIT=1`` the kernel is a Python function and is returned as it is."""
+    compile_for = getattr(kernel, "compile", None)
+    if compile_for is None:
+        return kernel
+    return compile_for(tuple(numba.typeof(a) for a in args))
 
 
 # ----------------------------------------------------------------------------- small algebra

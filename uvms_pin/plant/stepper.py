@@ -65,6 +65,16 @@ def compiled_stepper(plant, integrator: str, x0: np.ndarray, steps: int, bounds:
     return None
 
 
+def _stage_entry(kernel, args, nu, *extra):
+    """A stage kernel's compiled function for the argument types of every call of this run
+    (:func:`~uvms_pin.plant.kernels.compiled_entry`): the stage and step numbers (int), dt (float), the
+    input (float vector), Pinocchio's ``crba`` and ``nonLinearEffects`` outputs (their types are those of
+    this model's every call), the run's integers and buffer, and ``extra``."""
+    m, d, qs, vs, IC2, W = args
+    return K.compiled_entry(kernel, 0, 0, 0.0, np.zeros(nu), pin.crba(m, d, qs), pin.nonLinearEffects(m, d, qs, vs),
+                            IC2, W, *extra)
+
+
 class _RunBuffer:
     """The buffer ``W`` of one run and the integer constants ``IC2`` that locate its parts
     (the layout is that of :func:`uvms_pin.plant.kernels.run_header`)."""
@@ -138,11 +148,12 @@ class CompiledStepper:
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._q, self._v = self.x[:nq], self.x[nq:nq + nv]
         self._args = (self._model, self._pd, self._qs, self._vs, self._IC2, self.W)
+        self._stage = _stage_entry(K.rk4_stage, self._args, plant.layout.nu)
         self.step = self._rk4 if integrator == "rk4" else self._euler
 
     def _rk4(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
-        crba, nle, stage = pin.crba, pin.nonLinearEffects, K.rk4_stage
+        crba, nle, stage = pin.crba, pin.nonLinearEffects, self._stage
         m, d, qs, vs, IC2, W = self._args
         return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
                 or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
@@ -177,19 +188,23 @@ class ManifoldStepper:
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._veh = veh
         self._n_u = layout.nu - (0 if veh is None else veh.nu)
+        args = (self._model, self._pd, self._qs, self._vs, self._IC2, self.W)
+        if veh is None:
+            self._stage = _stage_entry(K.rk4_stage, args, self._n_u)
+        else:
+            vin = veh.kernel_input(np.zeros(veh.nu))
+            self._stage = _stage_entry(K.rk4_stage_vehicle, args, self._n_u, vin)
 
     def step(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
-        crba, nle = pin.crba, pin.nonLinearEffects
+        crba, nle, stage = pin.crba, pin.nonLinearEffects, self._stage
         m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
         if self._veh is None:
-            stage = K.rk4_stage
             for s in range(4):
                 st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
                 if st:
                     return st
             return 0
-        stage = K.rk4_stage_vehicle
         ua, vin = u[:self._n_u], self._veh.kernel_input(u[self._n_u:])
         for s in range(4):
             st = stage(s, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin)
