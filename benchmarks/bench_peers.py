@@ -14,7 +14,11 @@ Fixed arm (the packaged URDF of the paper, MuJoCo's own URDF import):
   and ``mujoco.rollout`` (RK4 in C, the forces of the PD loop replayed open loop);
 - uvms_pin's rigid loop: no water, direct torque, PD, RK4 (``simulate``);
 - uvms_pin's full loop per controller: examples/scenarios/paper.toml (water, DC motors, PD / NN / NN-NFTSM);
-- the Pinocchio floor: 4 x (crba + nonLinearEffects) per step, and the plant's own 4 derivatives per step.
+- the stepper alone: the run's four compiled RK4 stages with their Pinocchio calls, replayed with the inputs
+  the NN-NFTSM run applied (the same states to the bit); the full loop's cost beyond it is the controller and
+  the loop, printed as a ratio to it (the derivatives the loop uses);
+- the Pinocchio floor: 4 x (crba + nonLinearEffects) per step, and 4 calls of the public
+  ``Plant.derivative`` per step.
 Floating UVMS (examples/scenarios/uvms_rexrov.toml: RexROV-class vehicle + the arm, station keeping +
 NN-NFTSM) beside MuJoCo with a free joint + the arm, written from the same Pinocchio model's inertias,
 stepped by a Python PD loop on all nine coordinates.
@@ -47,13 +51,16 @@ from _peers_mjcf import arm_from_urdf, check_same_dynamics, floating_model
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "examples" / "scenarios"
 NOTE = "MuJoCo: no water, no motors (the rigid body driven by joint forces); contacts and limits off"
+STEPPER = "stepper alone: 4 compiled stages (replay)"
 
 
 def per_step(fn, steps: int, setup: float = 0.0) -> float:
-    """Wall time of ``fn()`` per step (us), less ``setup`` seconds (a run's own set-up, measured apart)."""
+    """Wall time of ``fn()`` per step (us), less ``setup`` seconds (a run's own set-up, measured apart);
+    a ``fn`` that returns a float gives its own timed seconds."""
     t0 = time.perf_counter()
-    fn()
-    return (time.perf_counter() - t0 - setup) / steps * 1e6
+    spent = fn()
+    wall = spent if isinstance(spent, float) else time.perf_counter() - t0
+    return (wall - setup) / steps * 1e6
 
 
 class SimRun:
@@ -124,6 +131,44 @@ def mujoco_contenders(make_model, qpos0, targets, gains, bias, steps) -> dict:
 
 
 # --------------------------------------------------------------------------------------------- uvms_pin
+def stepper_replay(plant, ctrl, ref, kw):
+    """The stepper's work alone in a closed-loop run: ``simulate``'s own stepper for the run (its factory
+    arguments recorded from one call), replayed with the inputs the run applied. The replay's states equal
+    the run's to the bit (checked), so its time is that of the four compiled stages with their Pinocchio
+    calls, per step; what the full loop costs beyond it is the controller and the loop."""
+    import uvms_pin.sim.simulate as sim
+
+    factory, made = sim.compiled_stepper, []
+
+    def recording(*args):
+        made.append(args)
+        return factory(*args)
+
+    sim.compiled_stepper = recording
+    try:
+        res = up.simulate(plant, ctrl, ref, **kw)
+    finally:
+        sim.compiled_stepper = factory
+    args = made[0]
+    U, dt, steps = np.ascontiguousarray(res.u), kw["dt"], len(res.t) - 1
+
+    def replay():
+        fast = factory(*args)
+        t0 = time.perf_counter()
+        step = fast.step
+        for k in range(steps):
+            step(k, dt, U[k])
+        spent = time.perf_counter() - t0
+        replay.X = fast.X
+        return spent
+
+    replay()
+    X = np.hstack([res.q, res.v, res.z])
+    if not np.array_equal(replay.X, X):
+        raise RuntimeError("the stepper's replay does not reproduce the run's states")
+    return replay
+
+
 def floor_and_derivatives(plant, res) -> dict:
     """4 x (crba + nonLinearEffects) and 4 x the loop's derivative per step, on the states of ``res``.
 
@@ -150,7 +195,7 @@ def floor_and_derivatives(plant, res) -> dict:
             x, u, t, d = X[k], U[k], T[k], D[k]
             f(t, x, u, d), f(t, x, u, d), f(t, x, u, d), f(t, x, u, d)
 
-    return {"Pinocchio floor 4 x (crba + nle)": floor, "4 plant derivatives": four}
+    return {"Pinocchio floor 4 x (crba + nle)": floor, "4 Plant.derivative calls": four}
 
 
 def arm_contenders(duration: float) -> tuple[dict, dict, int]:
@@ -169,7 +214,8 @@ def arm_contenders(duration: float) -> tuple[dict, dict, int]:
         c[f"uvms_pin full loop: {label}"] = SimRun(built.plant, ctrl, ref, kw)
     setup = c["uvms_pin full loop: NN-NFTSM"].setup * 1e3
     res = up.simulate(built.plant, built.controllers["NN-NFTSM"], ref, **kw)
-    extra = floor_and_derivatives(built.plant, res)
+    extra = {STEPPER: stepper_replay(built.plant, built.controllers["NN-NFTSM"], ref, kw),
+             **floor_and_derivatives(built.plant, res)}
     gains = (np.full(3, 300.0), np.full(3, 300.0))
     mj = mujoco_contenders(lambda i: arm_from_urdf(up.default_urdf_path(), dt, i), Qd[0],
                            lambda k, q: (Qd[k] - q, Vd[k]), gains, np.zeros(3), steps)
@@ -192,7 +238,7 @@ def uvms_contenders(duration: float) -> tuple[dict, dict, int]:
     c = {"uvms_pin UVMS: station keeping + NN-NFTSM": SimRun(plant, built.controllers["NN-NFTSM"], ref, kw)}
     setup = c["uvms_pin UVMS: station keeping + NN-NFTSM"].setup * 1e3
     res = up.simulate(plant, built.controllers["NN-NFTSM"], ref, **kw)
-    extra = floor_and_derivatives(plant, res)
+    extra = {STEPPER: stepper_replay(plant, built.controllers["NN-NFTSM"], ref, kw), **floor_and_derivatives(plant, res)}
     model = plant.robot.model
     Qd, Vd, _ = ref.sample_many(np.arange(steps + 1) * dt)
     qpos0 = np.concatenate([Qd[0, :3], [1.0, 0.0, 0.0, 0.0], Qd[0, 7:]])
@@ -246,10 +292,11 @@ def print_table(times: dict, info: dict, rounds: int) -> None:
     for k, v in times.items():
         print(f"  {k:<44} {statistics.median(v):10.2f} {min(v):8.2f}   {paired(times, k, base):6.2f}; "
               f"{min(v) / min(times[base]):6.2f}")
-    loop, four, floor = info["loop"], "4 plant derivatives", "Pinocchio floor 4 x (crba + nle)"
-    r4 = paired(times, loop, four)
+    loop, floor = info["loop"], "Pinocchio floor 4 x (crba + nle)"
+    r4 = paired(times, loop, STEPPER)
     print(f"  {loop}: {paired(times, loop, base):.2f} x {base}, {paired(times, loop, floor):.1f} x the Pinocchio "
-          f"floor, {r4:.2f} x four derivatives (controller + loop = {r4 - 1:.2f} x four derivatives)")
+          f"floor, {r4:.2f} x the stepper's four stages (the controller and the loop: {r4 - 1:.2f} x the four "
+          "derivatives the loop uses)")
 
 
 def cold_start(seconds: float) -> tuple[float, float]:
