@@ -221,96 +221,79 @@ def ws_size(IC) -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def _place_joint(k, q, F, IC, S, oR, op, rj, rr, pr):
-    """Joint ``k``'s placement in its parent's frame (``R_rel`` at ``S[rr:]``, row-major, ``p_rel`` at
-    ``S[pr:]``; ``S[rj:]`` is scratch) and in the base frame (``oR[k]``, ``op[k]``); its parent's is done."""
-    n = IC[0]
-    o_axis = 4
-    o_R0 = o_axis + 3 * n
-    o_p0 = o_R0 + 9 * n
-    o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, IC[5])
-    a0, a1, a2 = F[o_axis + 3 * k], F[o_axis + 3 * k + 1], F[o_axis + 3 * k + 2]
-    kd = IC[o_kind + k]
-    iq = IC[o_iq + k]
-    b = o_R0 + 9 * k
-    bp = o_p0 + 3 * k
-    if kd == 3:
-        Rq = np.empty((3, 3))
-        quat_to_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6], Rq)
-        for i in range(3):
-            for j in range(3):
-                S[rr + 3 * i + j] = F[b + 3 * i] * Rq[0, j] + F[b + 3 * i + 1] * Rq[1, j] + F[b + 3 * i + 2] * Rq[2, j]
-            S[pr + i] = F[bp + i] + F[b + 3 * i] * q[iq] + F[b + 3 * i + 1] * q[iq + 1] + F[b + 3 * i + 2] * q[iq + 2]
-    elif kd != 1:
-        if kd == 0:
-            _rot_into(a0, a1, a2, math.cos(q[iq]), math.sin(q[iq]), S, rj)
-        else:
-            _rot_into(a0, a1, a2, q[iq], q[iq + 1], S, rj)
-        for i in range(3):
-            for j in range(3):
-                S[rr + 3 * i + j] = (F[b + 3 * i] * S[rj + j] + F[b + 3 * i + 1] * S[rj + 3 + j]
-                                     + F[b + 3 * i + 2] * S[rj + 6 + j])
-            S[pr + i] = F[bp + i]
-    else:
-        for i in range(3):
-            for j in range(3):
-                S[rr + 3 * i + j] = F[b + 3 * i + j]
-            S[pr + i] = F[bp + i] + (F[b + 3 * i] * a0 + F[b + 3 * i + 1] * a1 + F[b + 3 * i + 2] * a2) * q[iq]
-    p = IC[o_par + k]
-    ck = oR + 9 * k
-    if p < 0:
-        for i in range(3):
-            for j in range(3):
-                S[ck + 3 * i + j] = S[rr + 3 * i + j]
-            S[op + 3 * k + i] = S[pr + i]
-    else:
-        cp = oR + 9 * p
-        for i in range(3):
-            for j in range(3):
-                S[ck + 3 * i + j] = (S[cp + 3 * i] * S[rr + j] + S[cp + 3 * i + 1] * S[rr + 3 + j]
-                                     + S[cp + 3 * i + 2] * S[rr + 6 + j])
-            S[op + 3 * k + i] = S[op + 3 * p + i] + (S[cp + 3 * i] * S[pr] + S[cp + 3 * i + 1] * S[pr + 1]
-                                                     + S[cp + 3 * i + 2] * S[pr + 2])
-
-
-@njit(cache=True, error_model="numpy")
-def placements_into(q, F, IC, S, o):
-    """The joint frames' rotations ``oR`` (n, 3, 3) and origins ``op`` (n, 3) in the base frame into the
-    workspace ``S`` at ``o`` (the first parts of :func:`kinematics_into`, the same arithmetic)."""
-    oR, op, oJ, oV, oA, oT = ws_offsets(IC, o)[:6]
-    for k in range(IC[0]):
-        _place_joint(k, q, F, IC, S, oR, op, oT, oT + 9, oT + 18)
-
-
-@njit(cache=True, error_model="numpy")
-def kinematics_into(q, v, F, IC, S, o):
+def kinematics_into(q, v, F, IC, S, o, motion=True):
     """Forward kinematics of a tree of 1-DoF joints (and free flyers) with local twists, bias
     accelerations and Jacobians, into the workspace ``S`` at ``o`` (:func:`ws_offsets`):
 
     - ``oR`` (n, 3, 3) joint-frame rotations in the base frame, ``op`` (n, 3) their origins;
     - ``J`` (n, 6, nv) LOCAL joint Jacobians (``v_k = J[k] @ v``; a free flyer's motion subspace is I6);
     - ``V`` (n, 6) LOCAL twists; ``Ab`` (n, 6) LOCAL spatial bias accelerations ``dJ[k]/dt @ v`` (q'' = 0).
+
+    ``motion=False``: the placements ``oR``, ``op`` only (the same arithmetic; ``v`` is not read).
     """
     n, nu, nv = IC[0], IC[5], IC[6]
     o_axis = 4
+    o_R0 = o_axis + 3 * n
+    o_p0 = o_R0 + 9 * n
     o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
     oR, op, oJ, oV, oA, oT = ws_offsets(IC, o)[:6]
     rj, rr, pr = oT, oT + 9, oT + 18
-    for i in range(oJ, oV):
-        S[i] = 0.0
+    if motion:
+        for i in range(oJ, oV):
+            S[i] = 0.0
     for k in range(n):
-        _place_joint(k, q, F, IC, S, oR, op, rj, rr, pr)
         a0, a1, a2 = F[o_axis + 3 * k], F[o_axis + 3 * k + 1], F[o_axis + 3 * k + 2]
         kd = IC[o_kind + k]
+        iq = IC[o_iq + k]
         iv = IC[o_iv + k]
+        b = o_R0 + 9 * k
+        bp = o_p0 + 3 * k
+        if kd == 3:
+            Rq = np.empty((3, 3))
+            quat_to_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6], Rq)
+            for i in range(3):
+                for j in range(3):
+                    S[rr + 3 * i + j] = F[b + 3 * i] * Rq[0, j] + F[b + 3 * i + 1] * Rq[1, j] + F[b + 3 * i + 2] * Rq[2, j]
+                S[pr + i] = F[bp + i] + F[b + 3 * i] * q[iq] + F[b + 3 * i + 1] * q[iq + 1] + F[b + 3 * i + 2] * q[iq + 2]
+        elif kd != 1:
+            if kd == 0:
+                _rot_into(a0, a1, a2, math.cos(q[iq]), math.sin(q[iq]), S, rj)
+            else:
+                _rot_into(a0, a1, a2, q[iq], q[iq + 1], S, rj)
+            for i in range(3):
+                for j in range(3):
+                    S[rr + 3 * i + j] = (F[b + 3 * i] * S[rj + j] + F[b + 3 * i + 1] * S[rj + 3 + j]
+                                         + F[b + 3 * i + 2] * S[rj + 6 + j])
+                S[pr + i] = F[bp + i]
+        else:
+            for i in range(3):
+                for j in range(3):
+                    S[rr + 3 * i + j] = F[b + 3 * i + j]
+                S[pr + i] = F[bp + i] + (F[b + 3 * i] * a0 + F[b + 3 * i + 1] * a1 + F[b + 3 * i + 2] * a2) * q[iq]
         p = IC[o_par + k]
+        ck = oR + 9 * k
         vk = oV + 6 * k
         ak = oA + 6 * k
         if p < 0:
+            for i in range(3):
+                for j in range(3):
+                    S[ck + 3 * i + j] = S[rr + 3 * i + j]
+                S[op + 3 * k + i] = S[pr + i]
+            if not motion:
+                continue
             for i in range(6):
                 S[vk + i] = 0.0
                 S[ak + i] = 0.0
         else:
+            cp = oR + 9 * p
+            for i in range(3):
+                for j in range(3):
+                    S[ck + 3 * i + j] = (S[cp + 3 * i] * S[rr + j] + S[cp + 3 * i + 1] * S[rr + 3 + j]
+                                         + S[cp + 3 * i + 2] * S[rr + 6 + j])
+                S[op + 3 * k + i] = S[op + 3 * p + i] + (S[cp + 3 * i] * S[pr] + S[cp + 3 * i + 1] * S[pr + 1]
+                                                         + S[cp + 3 * i + 2] * S[pr + 2])
+            if not motion:
+                continue
             for c in range(iv):
                 _act_inv_into(S, rr, pr, oJ + 6 * p * nv + c, nv, oJ + 6 * k * nv + c, nv)
             _act_inv_into(S, rr, pr, oV + 6 * p, 1, vk, 1)
@@ -363,7 +346,7 @@ def strip_points_world(q, F, IC):
     o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
     offs = ws_offsets(IC, 0)
     S = np.empty(offs[6])
-    placements_into(q, F, IC, S, 0)
+    kinematics_into(q, q, F, IC, S, 0, False)
     bj = _body_joints(IC)
     out = np.empty((nb, N + 1, 3))
     for b in range(nb):
@@ -815,7 +798,7 @@ def frame_positions(Q, F, IC, joint, p_frame):
     cj = offs[0] + 9 * joint
     pj = offs[1] + 3 * joint
     for s in range(N):
-        placements_into(Q[s], F, IC, S, 0)
+        kinematics_into(Q[s], Q[s], F, IC, S, 0, False)
         for i in range(3):
             out[s, i] = S[pj + i] + (S[cj + 3 * i] * p_frame[0] + S[cj + 3 * i + 1] * p_frame[1]
                                      + S[cj + 3 * i + 2] * p_frame[2])
