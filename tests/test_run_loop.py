@@ -195,3 +195,46 @@ def test_run_loop_declines_where_the_compiled_loop_does_not_apply(setup):
 
     bound = NNController(nominal=Custom()).bind(plant.layout)
     assert bound.run_loop(bound.initial_state(), x, refs, 1e-3, 2) is None
+
+
+# -- the floating UVMS: station keeping + the cascade law on the arm, one compiled call per control step ------
+@pytest.fixture(scope="module")
+def uvms():
+    from uvms_pin.config import build
+    from uvms_pin.config.uvms_scenario import uvms_rexrov_spec
+    return build(uvms_rexrov_spec())
+
+
+@pytest.mark.parametrize("name", ["NN", "NN-NFTSM"])
+def test_the_uvms_compiled_loop_equals_the_update_trusted_loop_bit_for_bit(uvms, name):
+    ctrl = uvms.controllers[name]
+    kw = {**uvms.simulate_kwargs, "duration": 0.3}
+    bound = ctrl.bind(uvms.plant.layout)
+    Q, V, A = uvms.reference.sample_many(np.arange(3) * 1e-3)
+    assert bound.run_loop(bound.initial_state(), np.zeros(uvms.plant.layout.nx), (Q, V, A), 1e-3, 2) is not None
+    fast = simulate(uvms.plant, ctrl, uvms.reference, **kw)
+    slow = simulate(uvms.plant, General(ctrl), uvms.reference, **kw)
+    assert fast.status == "complete" and np.ptp(fast.signals["wrench_norm"]) > 0.0
+    assert_same_runs(fast, slow)
+
+
+def test_the_uvms_compiled_loop_declines_a_pd_arm_and_the_feed_forward(uvms):
+    from uvms_pin.control import StationKeeping, UVMSController
+
+    layout = uvms.plant.layout
+    Q, V, A = uvms.reference.sample_many(np.arange(3) * 1e-3)
+    x = np.zeros(layout.nx)
+    pd = uvms.controllers["PD"].bind(layout)
+    assert pd.run_loop(pd.initial_state(), x, (Q, V, A), 1e-3, 2) is None
+    ff = UVMSController(StationKeeping(feedforward=True), NFTSMController()).bind(layout)
+    assert ff.run_loop(ff.initial_state(), x, (Q, V, A), 1e-3, 2) is None
+
+
+def test_a_non_finite_uvms_reference_stops_both_loops_with_the_same_message(uvms):
+    ctrl = uvms.controllers["NN-NFTSM"]
+    kw = {**uvms.simulate_kwargs, "duration": 0.05, "on_divergence": "return"}
+    ref = NaNReference(uvms.reference, 20)
+    fast = simulate(uvms.plant, ctrl, ref, **kw)
+    slow = simulate(uvms.plant, General(ctrl), ref, **kw)
+    assert fast.status == "diverged" and len(fast) == 20
+    assert_same_runs(fast, slow)

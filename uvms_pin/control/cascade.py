@@ -348,10 +348,12 @@ class CascadeNNController(ControllerBase):
             None when the joints are not all revolute or prismatic or the nominal model is a user's
             (then the simulator calls :meth:`update_trusted`).
         """
-        if not (self.geometry.euclidean and self._trusted_nominal):
+        parts = self.compiled_parts()
+        if parts is None:
             return None
-        run = RunLoop(self._params, state, self.n, ("w1_norm", "w2_norm"), reference, period, steps)
-        buf, terms = run.buffer, self._terms
+        params, terms = parts
+        run = RunLoop(params, state, self.n, ("w1_norm", "w2_norm"), reference, period, steps)
+        buf = run.buffer
         L = self.layout
         q, v = x[:L.nq], x[L.nq:L.nq + L.nv]
         law = compiled_entry(cascade_run_step, buf, x, *terms(q, v), 0)   # the types of every call's arguments
@@ -363,6 +365,14 @@ class CascadeNNController(ControllerBase):
         run.update = update
         run.on_error({code: f"{self.label}: non-finite entries in {text}" for code, text in STATUS_NAMES.items()})
         return run
+
+    def compiled_parts(self):
+        """``(params, terms)`` for a compiled loop -- the law's packed constants and ``terms(q, v) -> (M, C, g)``
+        of the nominal model -- or None when the loop must call :meth:`update_trusted` (joints that are not
+        all revolute or prismatic, or a nominal model that is not one of uvms_pin's)."""
+        if not (self.geometry.euclidean and self._trusted_nominal):
+            return None
+        return self._params, self._terms
 
     def _check_state(self, state):
         try:

@@ -33,6 +33,7 @@ import numpy as np
 from ..plant.kernels import compiled_entry
 from .rbf import gaussian_rbf_flat
 from .surfaces import linear_joint, nftsm_joint
+from .vehicle_kernels import station_law
 
 __all__ = ["SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "STATUS_NAMES", "P_ROWS", "cascade_law",
            "frobenius_norms", "pack_params", "zoh_weight_factors", "all_finite_values", "RUN_HEADER",
@@ -398,4 +399,63 @@ def cascade_run_step(buf, x, M, C, g, k):
     o = int(buf[_R_SREC]) + 2 * k
     buf[o] = n1
     buf[o + 1] = n2
+    return 0
+
+
+#: Status of :func:`uvms_run_step` when the station keeper's desired wrench is not finite.
+STATUS_WRENCH = 10
+
+
+@numba.njit(cache=True, error_model="numpy")
+def uvms_run_step(buf, x, M, C, g, G, G_B, k):
+    """One control step of a UVMS (station keeping + the cascade law on the arm) in a run buffer, row ``k``.
+
+    The arithmetic of :meth:`~uvms_pin.control.uvms.UVMSController.update_trusted` with a cascade arm
+    controller, bit for bit: :func:`cascade_law` on the arm's part of the measurement and the reference
+    (``q[7:]``, ``v[6:]``, the arm's actuator states ``z[:nz_arm]``) with the arm's nominal terms ``M, C, g``,
+    then :func:`~uvms_pin.control.vehicle_kernels.station_law` with the nominal's generalized gravity ``G``
+    and buoyancy ``G_B`` (nv,). The buffer's constants are ``[len(arm params), nz_arm, nu_arm, arm params,
+    station params]``, its state ``[W1_hat, W2_hat, integral (6), error (6), wrench (6), scale]``; the
+    signals are the arm's weight norms, then ``|w|``, the scale, ``|e_p|``, ``|e_R|``.
+
+    Returns the cascade law's status, or :data:`STATUS_WRENCH`; row ``k`` is written on 0.
+    """
+    q, v, z, q_d, v_d, a_d = run_measurement(buf, x, k)
+    c = run_constants(buf)
+    na, nza, nua = int(c[0]), int(c[1]), int(c[2])
+    params = c[3:3 + na]
+    P = c[3 + na:]
+    n = v.shape[0] - 6
+    p1 = int(params[_H_P1])
+    p2 = int(params[_H_P2])
+    o = int(buf[_R_STATE])
+    W1 = buf[o:o + p1 * n].reshape((p1, n))
+    W2 = buf[o + p1 * n:o + (p1 + p2) * n].reshape((p2, n))
+    o += (p1 + p2) * n
+    xi, e, w = buf[o:o + 6], buf[o + 6:o + 12], buf[o + 12:o + 18]
+    u = run_held(buf)
+    nuv = u.shape[0] - nua
+    T = buf[_R_T]
+    status = cascade_law(q[7:], v[6:], z[:nza], q_d[7:], v_d[6:], a_d[6:], buf[0:0], M, C, g, W1, W2, params, T,
+                         u[:nua], W1, W2)
+    if status:
+        return status
+    f = np.empty(nuv)
+    uv = u[nua:]
+    s = station_law(q, v, q_d, v_d, xi, G, G_B, np.zeros(6), P, T, f, uv, xi, e, w)
+    if s < 0.0:
+        return STATUS_WRENCH
+    if int(P[25]) == 0:
+        for i in range(nuv):
+            uv[i] = f[i]
+    buf[o + 18] = s
+    run_record(buf, k, u)
+    n1, n2 = frobenius_norms(W1, W2)
+    o = int(buf[_R_SREC]) + 6 * k
+    buf[o] = n1
+    buf[o + 1] = n2
+    buf[o + 2] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3] + w[4] * w[4] + w[5] * w[5])
+    buf[o + 3] = s
+    buf[o + 4] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    buf[o + 5] = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
     return 0

@@ -24,7 +24,9 @@ import numpy as np
 from ..errors import ParameterError, StateError
 from ..physics.actuation import DCMotors
 from ..plant.state import StateLayout
-from .base import Measurement, check_measurement, check_period, check_reference
+from ..plant.kernels import compiled_entry
+from .base import Measurement, RunLoop, check_measurement, check_period, check_reference
+from .kernels import STATUS_NAMES, STATUS_WRENCH, uvms_run_step
 from .vehicle import StationKeeping
 
 __all__ = ["UVMSController", "UVMSState"]
@@ -198,6 +200,43 @@ class UVMSController:
         u_arm, s_arm = self.arm.update_trusted(t, arm_meas, (q_d[7:], v_d[6:], a_d[6:]), state.arm, period)
         u_veh, s_veh = self.vehicle.update_trusted(t, meas, ref, state.vehicle, period)
         return np.concatenate([u_arm, u_veh]), UVMSState(s_arm, s_veh)
+
+    def run_loop(self, state, x, reference, period, steps):
+        """The simulator's fast path: :meth:`update_trusted` for one run in one compiled call per control
+        step (:class:`~uvms_pin.control.base.RunLoop`, :func:`~uvms_pin.control.kernels.uvms_run_step`), the
+        Pinocchio calls of both nominal models made just before it.
+
+        Returns None (the simulator then calls :meth:`update_trusted`) unless the arm controller is a
+        cascade law with a compiled form (NN, NN-NFTSM on revolute joints with their own nominal) and the
+        station keeper's is compiled too (no feed-forward, compiled thrust curves or a body wrench).
+        """
+        arm_parts = getattr(self.arm, "compiled_parts", lambda: None)()
+        veh_parts = self.vehicle.compiled_parts()
+        names = tuple(self.signals(state))
+        if arm_parts is None or veh_parts is None or len(names) != 6:
+            return None
+        params, terms = arm_parts
+        P, restoring = veh_parts
+        arm, veh = state
+        consts = np.concatenate([[len(params), self._nza, self._nua], params, P])
+        run = RunLoop(consts, (arm.W1_hat, arm.W2_hat, veh.integral, veh.error, veh.wrench, [veh.scale]), self.nu,
+                      names, reference, period, steps)
+        buf, nq, nv = run.buffer, int(self.layout.nq), int(self.layout.nv)
+        q, v, qa, va = x[:nq], x[nq:nq + nv], x[7:nq], x[nq + 6:nq + nv]
+        law = compiled_entry(uvms_run_step, buf, x, *terms(qa, va), *restoring(q), 0)   # every call's types
+        wrench = run.state[4]
+
+        def update(k):
+            M, C, g = terms(qa, va)
+            G, G_B = restoring(q)
+            return law(buf, x, M, C, g, G, G_B, k)
+
+        run.update = update
+        messages = {code: f"{self.arm.label}: non-finite entries in {text}" for code, text in STATUS_NAMES.items()}
+        messages[STATUS_WRENCH] = lambda: (f"{self.vehicle.label}: non-finite desired wrench {wrench} "
+                                           "(check meas and ref)")
+        run.on_error(messages)
+        return run
 
     def signals(self, state) -> dict:
         """The arm controller's signals and the station keeper's, merged (names do not collide)."""

@@ -452,16 +452,27 @@ class StationKeeping(ControllerBase):
                 u[ks] = curve.command(f[ks])                 # c = F^-1(f) on the monotone part
         return u, StationState(xi, e, w, s)
 
+    def compiled_parts(self):
+        """``(P, restoring)`` for a compiled loop -- the law's packed constants and ``restoring(q) -> (G, G_B)``,
+        the nominal's generalized gravity and buoyancy (g_hat = G - G_B) -- or None when the loop must call
+        :meth:`update_trusted` (the arm's feed-forward is on, or the thrust curves invert in Python)."""
+        self._require_bound()
+        if self.feedforward or not (self.allocator is None or self._commands_in_kernel):
+            return None
+        model, data, buoyancy = self._model, self._data, self._buoyancy
+        return self._P, lambda q: (pin.computeGeneralizedGravity(model, data, q), buoyancy(q))
+
     def signals(self, state) -> dict:
         """``{"wrench_norm" (N-ish), "thrust_scale", "position_error" (m), "attitude_error" (rad)}`` of a state.
 
         From the last update: ``|w_d|``, the allocation scale ``s`` (1: within the limits), ``|e_p|``, ``|e_R|``.
         """
-        e, w = state.error, state.wrench
-        return {"wrench_norm": math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2 + w[3] ** 2 + w[4] ** 2 + w[5] ** 2),
+        e, w = state.error, state.wrench      # squares as products (numpy's scalar ** 2 can be 1 ulp off)
+        return {"wrench_norm": math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3] + w[4] * w[4]
+                                         + w[5] * w[5]),
                 "thrust_scale": float(state.scale),
-                "position_error": float(math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)),
-                "attitude_error": float(math.sqrt(e[3] ** 2 + e[4] ** 2 + e[5] ** 2))}
+                "position_error": math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]),
+                "attitude_error": math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])}
 
     def __repr__(self) -> str:
         g = "default" if self.gains is None else f"Kp={list(self.gains.Kp)}, Ki={list(self.gains.Ki)}, " \
