@@ -12,7 +12,6 @@ import pytest
 
 import uvms_pin as up
 from uvms_pin.control import StationKeeping, UVMSController
-from uvms_pin.control.base import Measurement
 from uvms_pin.plant import kernels as K
 from uvms_pin.plant.stepper import ManifoldStepper, compiled_stepper
 from uvms_pin.reference import UVMSReference

@@ -222,7 +222,7 @@ class UVMSController:
         run = RunLoop(consts, (arm.W1_hat, arm.W2_hat, veh.integral, veh.error, veh.wrench, [veh.scale]), self.nu,
                       names, reference, period, steps)
         buf, nq, nv = run.buffer, int(self.layout.nq), int(self.layout.nv)
-        q, v, qa, va = x[:nq], x[nq:nq + nv], x[7:nq], x[nq + 6:nq + nv]
+        q, qa, va = x[:nq], x[7:nq], x[nq + 6:nq + nv]
         law = compiled_entry(uvms_run_step, buf, x, *terms(qa, va), *restoring(q), 0)   # every call's types
         wrench = run.state[4]
 

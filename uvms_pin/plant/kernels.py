@@ -579,7 +579,7 @@ def _hull_into(S, o, F, IC, uc, flags, o_h):
     munk = (flags & FLAG_HULL_MUNK) != 0
     o_hj = _ic_offsets(nj, IC[5])[5] + nb
     oR, op, oJ, oV, oA, oT, oMA, ohA, otD, oGB, oFK, owD, oAJ, ovec = ws_offsets(IC, o)[:14]
-    vr, ab, h, m, w = ovec, ovec + 6, ovec + 12, ovec + 18, ovec + 24
+    vr, ab, m, w = ovec, ovec + 6, ovec + 18, ovec + 24
     g0, g1, g2 = F[1], F[2], F[3]
     rho = F[0]
     for hb in range(nh):

@@ -81,7 +81,7 @@ class _RunBuffer:
 
     def __init__(self, plant, x0, steps, bounds, table, held, vehicle=None):
         layout = plant.layout
-        nx, nq, nv, ndx = layout.nx, layout.nq, layout.nv, layout.ndx
+        nx, nv, ndx = layout.nx, layout.nv, layout.ndx
         F, IC, uc = plant.kernel_constants()
         D = np.zeros((0, nv)) if table is None else np.ascontiguousarray(table, dtype=float)
         H = np.zeros((0, nv)) if held is None else np.ascontiguousarray(held, dtype=float)
