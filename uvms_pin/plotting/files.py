@@ -74,8 +74,8 @@ def paper_figures(results, folder, *, prefix: str = "", formats=("png",), jobs: 
     stems = [stem for stem, draw in FIGURE_FILES.items() if has_motors or draw is not motor_currents]
     jobs = min(jobs, len(stems))
     if jobs > 1 and "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
-        import matplotlib.backends.backend_agg          # imported once here, inherited by the workers
-        import matplotlib.figure
+        import matplotlib.backends.backend_agg  # noqa: F401  (imported once here, inherited by the workers)
+        import matplotlib.figure  # noqa: F401
 
         mine = set(stems[::jobs])                       # every jobs-th figure here, the rest in the workers
         with ProcessPoolExecutor(jobs - 1, mp_context=multiprocessing.get_context("fork"), initializer=_adopt,
