@@ -14,10 +14,12 @@ A controller is built without knowing the robot and sized by
 ``bound = controller.bind(plant.layout)``; see
 :class:`~uvms_pin.control.base.Controller` and
 :class:`~uvms_pin.control.base.BoundController` for the protocol and
-:class:`~uvms_pin.control.base.Measurement` for what it reads.
+:class:`~uvms_pin.control.base.Measurement` for what it reads. A bound controller
+may also offer ``run_loop(...)``, its control step compiled for one run of the
+simulator (:class:`RunLoop`).
 """
 
-from .base import BoundController, Controller, Measurement, NNState, PDState
+from .base import BoundController, Controller, Measurement, NNState, PDState, RunLoop
 from .gains import CascadeGains, LinearSurface, MotorConstants, NFTSMSurface, PDGains
 from .nftsm import NFTSMController
 from .nn import NNController
@@ -29,6 +31,7 @@ from .vehicle import StationGains, StationKeeping, StationState, attitude_error,
 
 __all__ = ["StationKeeping", "StationGains", "StationState", "UVMSController", "UVMSState", "pose_error",
            "attitude_error",
-           "Controller", "BoundController", "Measurement", "PDState", "NNState", "PDController", "NNController",
+           "Controller", "BoundController", "Measurement", "PDState", "NNState", "RunLoop", "PDController",
+           "NNController",
            "NFTSMController", "PDGains", "CascadeGains", "MotorConstants", "LinearSurface", "NFTSMSurface",
            "RBFGrid", "RBFLayer", "NoNominal", "RigidNominal", "FullNominal"]
