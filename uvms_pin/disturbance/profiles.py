@@ -62,17 +62,24 @@ class Pulse(Windowed, Profile):
         on[list(self.joints)] = self._weights()
         return on, np.zeros(self.n)
 
+    @cached_property
+    def _window(self):
+        """``(first, end)``: the pulse is on for ``first <= t < end`` (the window less the time tolerance)."""
+        return self.start - TIME_TOL, self.stop - TIME_TOL
+
     def __call__(self, t) -> np.ndarray:
         """``Delta(t)`` (n,): the same values as :meth:`sample_many`, without building arrays of times."""
         t = float(t)
         if not math.isfinite(t):
             raise StateError(f"t must be finite, got {t}")
         on, off = self._levels
-        return (on if self.start - TIME_TOL <= t < self.stop - TIME_TOL else off).copy()
+        first, end = self._window
+        return (on if first <= t < end else off).copy()
 
     def value_at(self, t: float) -> np.ndarray:
         on, off = self._levels
-        return on if self.start - TIME_TOL <= t < self.stop - TIME_TOL else off
+        first, end = self._window
+        return on if first <= t < end else off
 
     def describe(self, names=(), unit: str = "N·m") -> str:
         return f"{self._amount(unit)} on {self._where(names)}{self._when()}"
