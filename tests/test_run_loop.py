@@ -205,10 +205,10 @@ def uvms():
     return build(uvms_rexrov_spec())
 
 
-@pytest.mark.parametrize("name", ["NN", "NN-NFTSM"])
-def test_the_uvms_compiled_loop_equals_the_update_trusted_loop_bit_for_bit(uvms, name):
+@pytest.mark.parametrize("name, period", [("NN", None), ("NN-NFTSM", None), ("NN-NFTSM", 3e-3)])
+def test_the_uvms_compiled_loop_equals_the_update_trusted_loop_bit_for_bit(uvms, name, period):
     ctrl = uvms.controllers[name]
-    kw = {**uvms.simulate_kwargs, "duration": 0.3}
+    kw = {**uvms.simulate_kwargs, "duration": 0.3, **({} if period is None else {"control_period": period})}
     bound = ctrl.bind(uvms.plant.layout)
     Q, V, A = uvms.reference.sample_many(np.arange(3) * 1e-3)
     assert bound.run_loop(bound.initial_state(), np.zeros(uvms.plant.layout.nx), (Q, V, A), 1e-3, 2) is not None
