@@ -440,9 +440,8 @@ class StationKeeping(ControllerBase):
         q_d, v_d, a_d = ref
         w_ff = self.feedforward_wrench(q, v, a_d[self._arm]) if self.feedforward else self._zero6
         f, u, xi, e, w = np.empty(self.nu), np.empty(self.nu), np.empty(6), np.empty(6), np.empty(6)
-        G = pin.computeGeneralizedGravity(self._model, self._data, q)      # g_hat = G - G_B: restoring_wrench
-        s = station_law(q, v, q_d, v_d, state.integral, G, self._buoyancy(q), w_ff, self._P, float(period), f, u,
-                        xi, e, w)
+        G, G_B = self._restoring_terms(q)
+        s = station_law(q, v, q_d, v_d, state.integral, G, G_B, w_ff, self._P, float(period), f, u, xi, e, w)
         if s < 0.0:
             raise StateError(f"{self.label}: non-finite desired wrench {w} (check meas and ref)")
         if self.allocator is None:
@@ -459,8 +458,12 @@ class StationKeeping(ControllerBase):
         self._require_bound()
         if self.feedforward or not (self.allocator is None or self._commands_in_kernel):
             return None
-        model, data, buoyancy = self._model, self._data, self._buoyancy
-        return self._P, lambda q: (pin.computeGeneralizedGravity(model, data, q), buoyancy(q))
+        return self._P, self._restoring_terms
+
+    def _restoring_terms(self, q):
+        """``(G, G_B)`` (nv,): the nominal's generalized gravity and buoyancy at ``q``, whose base rows give
+        ``g_hat = G - G_B`` (:func:`restoring_wrench`; the compiled law subtracts them)."""
+        return pin.computeGeneralizedGravity(self._model, self._data, q), self._buoyancy(q)
 
     def signals(self, state) -> dict:
         """``{"wrench_norm" (N-ish), "thrust_scale", "position_error" (m), "attitude_error" (rad)}`` of a state.
