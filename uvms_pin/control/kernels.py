@@ -365,7 +365,9 @@ def pd_run_step(buf, x, k):
     if status:
         return status
     if not all_finite_values(u):
-        run_held(buf)[:] = u
+        held = run_held(buf)
+        for i in range(u.shape[0]):     # a loop, not a slice assignment: that one compiles numba's shape-error formatting
+            held[i] = u[i]
         return 3
     run_record(buf, k, u)
     return 0

@@ -221,7 +221,7 @@ def ws_size(IC) -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def kinematics_into(q, v, F, IC, S, o, motion=True):
+def kinematics_into(q, v, F, IC, S, o):
     """Forward kinematics of a tree of 1-DoF joints (and free flyers) with local twists, bias
     accelerations and Jacobians, into the workspace ``S`` at ``o`` (:func:`ws_offsets`):
 
@@ -229,7 +229,7 @@ def kinematics_into(q, v, F, IC, S, o, motion=True):
     - ``J`` (n, 6, nv) LOCAL joint Jacobians (``v_k = J[k] @ v``; a free flyer's motion subspace is I6);
     - ``V`` (n, 6) LOCAL twists; ``Ab`` (n, 6) LOCAL spatial bias accelerations ``dJ[k]/dt @ v`` (q'' = 0).
 
-    ``motion=False``: the placements ``oR``, ``op`` only (the same arithmetic; ``v`` is not read).
+    An empty ``v`` (size 0): the placements ``oR``, ``op`` only (the same arithmetic).
     """
     n, nu, nv = IC[0], IC[5], IC[6]
     o_axis = 4
@@ -238,6 +238,8 @@ def kinematics_into(q, v, F, IC, S, o, motion=True):
     o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
     oR, op, oJ, oV, oA, oT = ws_offsets(IC, o)[:6]
     rj, rr, pr = oT, oT + 9, oT + 18
+    motion = v.shape[0] > 0
+    one = nv // nv       # 1 as a run-time value: numba compiles a callee again for each constant argument
     if motion:
         for i in range(oJ, oV):
             S[i] = 0.0
@@ -296,8 +298,8 @@ def kinematics_into(q, v, F, IC, S, o, motion=True):
                 continue
             for c in range(iv):
                 _act_inv_into(S, rr, pr, oJ + 6 * p * nv + c, nv, oJ + 6 * k * nv + c, nv)
-            _act_inv_into(S, rr, pr, oV + 6 * p, 1, vk, 1)
-            _act_inv_into(S, rr, pr, oA + 6 * p, 1, ak, 1)
+            _act_inv_into(S, rr, pr, oV + 6 * p, one, vk, one)
+            _act_inv_into(S, rr, pr, oA + 6 * p, one, ak, one)
         # motion subspace S_k and joint velocity vJ = S_k v_k
         jk = oJ + 6 * k * nv
         vJ0 = vJ1 = vJ2 = vJ3 = vJ4 = vJ5 = 0.0
@@ -344,9 +346,10 @@ def strip_points_world(q, F, IC):
     """World positions (nb, N + 1, 3) of every strip midpoint and (last row) every body centre."""
     n, nb, N = IC[0], IC[1], IC[2]
     o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
-    offs = ws_offsets(IC, 0)
+    o = IC.shape[0] - IC.shape[0]   # 0 as a run-time value: one compiled copy of the callees
+    offs = ws_offsets(IC, o)
     S = np.empty(offs[6])
-    kinematics_into(q, q, F, IC, S, 0, False)
+    kinematics_into(q, q[:0], F, IC, S, o)
     bj = _body_joints(IC)
     out = np.empty((nb, N + 1, 3))
     for b in range(nb):
@@ -462,6 +465,7 @@ def hydro_into(q, v, F, IC, uc, S, o):
     per_point = (flags & FLAG_CURRENT_FIELD) != 0
     uniform = (flags & FLAG_CURRENT_UNIFORM) != 0
     current = per_point or uniform
+    munk = (flags & FLAG_ADDED_MASS) != 0   # True where it is used (a run-time value, as in _hull_into)
     for b in range(nb):
         k = IC[o_bj + b]
         nc = _support(IC, k)
@@ -495,7 +499,7 @@ def hydro_into(q, v, F, IC, uc, S, o):
                 S[ab + 1] += w2 * ul0 - w0 * ul2 - ud1
                 S[ab + 2] += w0 * ul1 - w1 * ul0 - ud2
             _add_JT_A_J(S, oJ, n, k, F, a, oAJ, oMA, nc)
-            _added_mass_wrench(F, a, S, ab, vr, True, h, m)
+            _added_mass_wrench(F, a, S, ab, vr, munk, h, m)
             _add_JT_w(S, oJ, n, k, h, ohA, nc)
         # ---- buoyancy: f = R^T (-rho V g) at c
         if flags & FLAG_BUOYANCY:
@@ -793,12 +797,13 @@ def frame_positions(Q, F, IC, joint, p_frame):
     """
     N = Q.shape[0]
     out = np.empty((N, 3))
-    offs = ws_offsets(IC, 0)
+    o = IC.shape[0] - IC.shape[0]   # 0 as a run-time value: one compiled copy of the callees
+    offs = ws_offsets(IC, o)
     S = np.empty(offs[6])
     cj = offs[0] + 9 * joint
     pj = offs[1] + 3 * joint
     for s in range(N):
-        kinematics_into(Q[s], Q[s], F, IC, S, 0, False)
+        kinematics_into(Q[s], Q[s][:0], F, IC, S, o)
         for i in range(3):
             out[s, i] = S[pj + i] + (S[cj + 3 * i] * p_frame[0] + S[cj + 3 * i + 1] * p_frame[1]
                                      + S[cj + 3 * i + 2] * p_frame[2])
