@@ -458,7 +458,13 @@ class StationKeeping(ControllerBase):
         self._require_bound()
         if self.feedforward or not (self.allocator is None or self._commands_in_kernel):
             return None
-        return self._P, self._restoring_terms
+        fast = getattr(self.nominal, "buoyancy_function", None)       # a Plant's; else its buoyancy_forces
+        buoyancy = fast() if callable(fast) else self._buoyancy
+        model, data, gravity = self._model, self._model.createData(), pin.computeGeneralizedGravity
+
+        def restoring(q):             # _restoring_terms with the run's own Pinocchio data
+            return gravity(model, data, q), buoyancy(q)
+        return self._P, restoring
 
     def _restoring_terms(self, q):
         """``(G, G_B)`` (nv,): the nominal's generalized gravity and buoyancy at ``q``, whose base rows give

@@ -174,7 +174,7 @@ class Thrusters(_VehicleActuation):
         if last is not None and last[0] == key:
             return last[1].copy()
         c = self.applied(u)
-        table = self._polynomials()
+        table = self.polynomial_table()
         if table.shape[0]:                 # every curve a polynomial: all thrusts in one compiled call
             f = np.empty(self.n_t)
             poly_thrusts(table, c, f)
@@ -183,8 +183,9 @@ class Thrusters(_VehicleActuation):
         self.__dict__["_last_thrust"] = (key, f)
         return f.copy()
 
-    def _polynomials(self) -> np.ndarray:
-        """The curves' coefficient table for :func:`poly_thrusts` (built once; (0, 0) unless all are polynomials)."""
+    def polynomial_table(self) -> np.ndarray:
+        """The curves' coefficient table for :func:`~uvms_pin.physics.thrusters.poly_thrusts` (built once;
+        (0, 0) unless all are polynomials; read-only)."""
         table = self.__dict__.get("_poly_table")
         if table is None:
             table = self.__dict__["_poly_table"] = poly_table(self.curves)
@@ -218,7 +219,7 @@ class Thrusters(_VehicleActuation):
     def kernel_input(self, u) -> np.ndarray:
         """What the kernel needs of the held commands ``u`` (n_t,) (a float array, as the integrators give
         it): the steady thrusts ``F_k(c_k)`` (N) of the commands clipped to [-1, 1] (a new array)."""
-        table = self._polynomials()
+        table = self.polynomial_table()
         if table.shape[0] and u.shape == (self.n_t,):
             f = np.empty(self.n_t)
             poly_thrusts(table, u, f)          # clips each command to [-1, 1] itself

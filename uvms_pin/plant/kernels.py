@@ -136,17 +136,20 @@ def _ic_offsets(n, nu):
 
 
 @njit(cache=True, error_model="numpy")
+def quat_rows(x, y, z, w):
+    """The rotation matrix of a unit quaternion (x, y, z, w) (Pinocchio's order), row-major as 9 floats."""
+    return (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w),
+            2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w),
+            2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y))
+
+
+@njit(cache=True, error_model="numpy")
 def quat_to_matrix(x, y, z, w, R):
-    """Rotation matrix of a unit quaternion (x, y, z, w) (Pinocchio's order)."""
-    R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    R[0, 1] = 2.0 * (x * y - z * w)
-    R[0, 2] = 2.0 * (x * z + y * w)
-    R[1, 0] = 2.0 * (x * y + z * w)
-    R[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    R[1, 2] = 2.0 * (y * z - x * w)
-    R[2, 0] = 2.0 * (x * z - y * w)
-    R[2, 1] = 2.0 * (y * z + x * w)
-    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    """``R`` (3, 3) := the rotation matrix of a unit quaternion (x, y, z, w) (:func:`quat_rows`)."""
+    r = quat_rows(x, y, z, w)
+    R[0, 0], R[0, 1], R[0, 2] = r[0], r[1], r[2]
+    R[1, 0], R[1, 1], R[1, 2] = r[3], r[4], r[5]
+    R[2, 0], R[2, 1], R[2, 2] = r[6], r[7], r[8]
 
 
 @njit(cache=True, error_model="numpy")
@@ -251,11 +254,10 @@ def kinematics_into(q, v, F, IC, S, o):
         b = o_R0 + 9 * k
         bp = o_p0 + 3 * k
         if kd == 3:
-            Rq = np.empty((3, 3))
-            quat_to_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6], Rq)
+            Rq = quat_rows(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6])
             for i in range(3):
                 for j in range(3):
-                    S[rr + 3 * i + j] = F[b + 3 * i] * Rq[0, j] + F[b + 3 * i + 1] * Rq[1, j] + F[b + 3 * i + 2] * Rq[2, j]
+                    S[rr + 3 * i + j] = F[b + 3 * i] * Rq[j] + F[b + 3 * i + 1] * Rq[3 + j] + F[b + 3 * i + 2] * Rq[6 + j]
                 S[pr + i] = F[bp + i] + F[b + 3 * i] * q[iq] + F[b + 3 * i + 1] * q[iq + 1] + F[b + 3 * i + 2] * q[iq + 2]
         elif kd != 1:
             if kd == 0:
@@ -370,19 +372,30 @@ def strip_points_world(q, F, IC):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _support(IC, k):
-    """How many leading columns of joint ``k``'s Jacobian can be non-zero: its own velocity indices end
-    there, and a joint's ancestors all have smaller ones (Pinocchio's order)."""
+    """``(nc, eye)`` of joint ``k``'s Jacobian: only its ``nc`` leading columns can be non-zero (its own
+    velocity indices end there, and a joint's ancestors all have smaller ones, Pinocchio's order); ``eye``
+    is the first velocity index of a free flyer on the root, whose Jacobian is exactly ``[0 | I6]``
+    (the kinematics writes ones and zeros), else -1."""
     n, nu = IC[0], IC[5]
     o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
-    return IC[o_iv + k] + (6 if IC[o_kind + k] == 3 else 1)
+    iv = IC[o_iv + k]
+    ff = IC[o_kind + k] == 3
+    return iv + (6 if ff else 1), (iv if ff and IC[o_par + k] < 0 else -1)
 
 
 @njit(cache=True, error_model="numpy")
-def _add_JT_w(S, oJ, nv, k, w, out, nc):
+def _add_JT_w(S, oJ, nv, k, w, out, nc, eye):
     """``S[out:] += J[k]^T S[w:w+6]``: the generalized force of a wrench on body k (docs/model.md §2.1).
 
     Only the first ``nc`` columns of ``J[k]`` can be non-zero (:func:`_support`); the others add exact zeros.
+    ``eye >= 0``: ``J[k] = [0 | I6]`` from column ``eye``, and the sum is the wrench itself. That is the
+    same number, bit for bit: every other product is a zero, and a sum that starts at +0.0 is never -0.0
+    (round-to-nearest), so adding a zero leaves it unchanged (see :func:`_added_mass_wrench`).
     """
+    if eye >= 0:
+        for r in range(6):
+            S[out + eye + r] += S[w + r]
+        return
     jk = oJ + 6 * k * nv
     for r in range(nc):
         s = 0.0
@@ -392,34 +405,58 @@ def _add_JT_w(S, oJ, nv, k, w, out, nc):
 
 
 @njit(cache=True, error_model="numpy")
-def _add_JT_A_J(S, oJ, nv, k, F, a, aj, ma, nc):
+def _add_JT_A_J(S, oJ, nv, k, F, a, aj, ma, nc, eye):
     """``M_A += J[k]^T A J[k]`` (``A`` (6, 6) at ``F[a:]``, ``A J`` (6, nv) scratch at ``S[aj:]``, ``M_A``
-    (nv, nv) at ``S[ma:]``): a body's added mass in joint space (2.1e), over the first ``nc`` columns."""
+    (nv, nv) at ``S[ma:]``): a body's added mass in joint space (2.1e), over the first ``nc`` columns;
+    ``eye >= 0``: ``A`` itself from row and column ``eye`` (as :func:`_add_JT_w`, bit for bit)."""
+    if eye >= 0:
+        for r in range(6):
+            for c in range(6):
+                S[ma + (eye + r) * nv + eye + c] += F[a + 6 * r + c]
+        return
     jk = oJ + 6 * k * nv
     for i in range(6):
+        ai = aj + i * nv
+        for c in range(nc):
+            S[ai + c] = 0.0
+        for j in range(6):
+            aij = F[a + 6 * i + j]
+            if aij != 0.0:       # an exact zero of A adds nothing (see _added_mass_wrench)
+                jj = jk + j * nv
+                for c in range(nc):
+                    S[ai + c] += aij * S[jj + c]
+    a0, a1, a2, a3, a4, a5 = aj, aj + nv, aj + 2 * nv, aj + 3 * nv, aj + 4 * nv, aj + 5 * nv
+    for r in range(nc):          # column r of J in registers, the sum over its rows in order
+        j0, j1, j2 = S[jk + r], S[jk + nv + r], S[jk + 2 * nv + r]
+        j3, j4, j5 = S[jk + 3 * nv + r], S[jk + 4 * nv + r], S[jk + 5 * nv + r]
+        mr = ma + r * nv
         for c in range(nc):
             s = 0.0
-            for j in range(6):
-                s += F[a + 6 * i + j] * S[jk + j * nv + c]
-            S[aj + i * nv + c] = s
-    for r in range(nc):
-        for c in range(nc):
-            s = 0.0
-            for i in range(6):
-                s += S[jk + i * nv + r] * S[aj + i * nv + c]
-            S[ma + r * nv + c] += s
+            s += j0 * S[a0 + c]
+            s += j1 * S[a1 + c]
+            s += j2 * S[a2 + c]
+            s += j3 * S[a3 + c]
+            s += j4 * S[a4 + c]
+            s += j5 * S[a5 + c]
+            S[mr + c] += s
 
 
 @njit(cache=True, error_model="numpy")
 def _added_mass_wrench(F, a, S, ab, vr, munk, h, m):
     """``h = A a_r (+ v_r x* (A v_r))``, ``m = A v_r``: a body's added-mass velocity wrench (2.1g); ``A`` at
-    ``F[a:]``, the 6-vectors ``a_r, v_r, h, m`` at their offsets in ``S``."""
+    ``F[a:]``, the 6-vectors ``a_r, v_r, h, m`` at their offsets in ``S``.
+
+    The products skip the exact zeros of ``A`` (most of a link's entries): a sum that starts at +0.0 is
+    never -0.0 (round-to-nearest), so adding a zero product leaves it unchanged, bit for bit, as long as
+    the other factor is finite."""
     for i in range(6):
         sa = 0.0
         sv = 0.0
         for j in range(6):
-            sa += F[a + 6 * i + j] * S[ab + j]
-            sv += F[a + 6 * i + j] * S[vr + j]
+            aij = F[a + 6 * i + j]
+            if aij != 0.0:
+                sa += aij * S[ab + j]
+                sv += aij * S[vr + j]
         S[h + i] = sa
         S[m + i] = sv
     if munk:
@@ -468,7 +505,7 @@ def hydro_into(q, v, F, IC, uc, S, o):
     munk = (flags & FLAG_ADDED_MASS) != 0   # True where it is used (a run-time value, as in _hull_into)
     for b in range(nb):
         k = IC[o_bj + b]
-        nc = _support(IC, k)
+        nc, eye = _support(IC, k)
         pb = o_prm + 8 * b
         L, D, Vol, Cdn, Cdt = F[pb], F[pb + 1], F[pb + 2], F[pb + 3], F[pb + 4]
         dn, dt, ds = F[pb + 5], F[pb + 6], F[pb + 7]
@@ -498,20 +535,20 @@ def hydro_into(q, v, F, IC, uc, S, o):
                 S[ab] += w1 * ul2 - w2 * ul1 - ud0
                 S[ab + 1] += w2 * ul0 - w0 * ul2 - ud1
                 S[ab + 2] += w0 * ul1 - w1 * ul0 - ud2
-            _add_JT_A_J(S, oJ, n, k, F, a, oAJ, oMA, nc)
+            _add_JT_A_J(S, oJ, n, k, F, a, oAJ, oMA, nc, eye)
             _added_mass_wrench(F, a, S, ab, vr, munk, h, m)
-            _add_JT_w(S, oJ, n, k, h, ohA, nc)
+            _add_JT_w(S, oJ, n, k, h, ohA, nc, eye)
         # ---- buoyancy: f = R^T (-rho V g) at c
         if flags & FLAG_BUOYANCY:
             fb0 = -rho * Vol * (S[ck] * g0 + S[ck + 3] * g1 + S[ck + 6] * g2)
             fb1 = -rho * Vol * (S[ck + 1] * g0 + S[ck + 4] * g1 + S[ck + 7] * g2)
             fb2 = -rho * Vol * (S[ck + 2] * g0 + S[ck + 5] * g1 + S[ck + 8] * g2)
             _put_wrench(S, w, fb0, fb1, fb2, c0, c1, c2)
-            _add_JT_w(S, oJ, n, k, w, oGB, nc)
+            _add_JT_w(S, oJ, n, k, w, oGB, nc, eye)
         # ---- Froude-Krylov: the pressure gradient of an accelerating flow, rho V R^T du_c/dt at c   (2.1h)
         if current and (flags & FLAG_FROUDE_KRYLOV):
             _put_wrench(S, w, rho * Vol * ud0, rho * Vol * ud1, rho * Vol * ud2, c0, c1, c2)
-            _add_JT_w(S, oJ, n, k, w, oFK, nc)
+            _add_JT_w(S, oJ, n, k, w, oFK, nc, eye)
         # ---- strip drag on the velocity relative to the current (uniform: the centre's, R^T u_c)
         if flags & FLAG_DRAG:
             kn = 0.5 * rho * Cdn * D
@@ -549,7 +586,7 @@ def hydro_into(q, v, F, IC, uc, S, o):
             S[w], S[w + 1], S[w + 2], S[w + 3], S[w + 4], S[w + 5] = s0, s1, s2, s3, s4, s5
             for i in range(6):
                 S[owD + 6 * b + i] = S[w + i]
-            _add_JT_w(S, oJ, n, k, w, otD, nc)
+            _add_JT_w(S, oJ, n, k, w, otD, nc, eye)
     if nh > 0:
         _hull_into(S, o, F, IC, uc, flags, o_mot + 6 * nu)
     for r in range(n):
@@ -588,7 +625,7 @@ def _hull_into(S, o, F, IC, uc, flags, o_h):
     rho = F[0]
     for hb in range(nh):
         k = IC[o_hj + hb]
-        nc = _support(IC, k)
+        nc, eye = _support(IC, k)
         oh = o_h + HULL_SIZE * hb
         rB0, rB1, rB2 = F[oh + 78], F[oh + 79], F[oh + 80]
         B = F[oh + 81]
@@ -613,16 +650,16 @@ def _hull_into(S, o, F, IC, uc, flags, o_h):
         S[ab + 1] += w2 * ul0 - w0 * ul2 - ud1
         S[ab + 2] += w0 * ul1 - w1 * ul0 - ud2
         if flags & FLAG_ADDED_MASS:
-            _add_JT_A_J(S, oJ, n, k, F, oh, oAJ, oMA, nc)
+            _add_JT_A_J(S, oJ, n, k, F, oh, oAJ, oMA, nc, eye)
             _added_mass_wrench(F, oh, S, ab, vr, munk, w, m)
-            _add_JT_w(S, oJ, n, k, w, ohA, nc)
+            _add_JT_w(S, oJ, n, k, w, ohA, nc, eye)
         if flags & FLAG_DRAG:            # w_D = -(D_l v_r + D_q |v_r| v_r)
             for i in range(6):
                 s = 0.0
                 for j in range(6):
                     s += F[oh + 36 + 6 * i + j] * S[vr + j]
                 S[w + i] = -(s + F[oh + 72 + i] * abs(S[vr + i]) * S[vr + i])
-            _add_JT_w(S, oJ, n, k, w, otD, nc)
+            _add_JT_w(S, oJ, n, k, w, otD, nc, eye)
         if flags & FLAG_BUOYANCY:        # f_B = R^T (B up) at r_B, up = -g / |g|
             gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
             if gn > 0.0:
@@ -630,10 +667,10 @@ def _hull_into(S, o, F, IC, uc, flags, o_h):
                 fb1 = -B * (S[ck + 1] * g0 + S[ck + 4] * g1 + S[ck + 7] * g2) / gn
                 fb2 = -B * (S[ck + 2] * g0 + S[ck + 5] * g1 + S[ck + 8] * g2) / gn
                 _put_wrench(S, w, fb0, fb1, fb2, rB0, rB1, rB2)
-                _add_JT_w(S, oJ, n, k, w, oGB, nc)
+                _add_JT_w(S, oJ, n, k, w, oGB, nc, eye)
         if (flags & FLAG_FROUDE_KRYLOV) and (uniform or per_point):
             _put_wrench(S, w, rho * Vol * ud0, rho * Vol * ud1, rho * Vol * ud2, rB0, rB1, rB2)
-            _add_JT_w(S, oJ, n, k, w, oFK, nc)
+            _add_JT_w(S, oJ, n, k, w, oFK, nc, eye)
 
 
 @njit(cache=True, error_model="numpy")
@@ -937,10 +974,9 @@ def _ff_integrate(q, dq, iq, iv, out):
     p1 = a_v * v1 + a_w * wv * w1 + a_x * (w2 * v0 - w0 * v2)
     p2 = a_v * v2 + a_w * wv * w2 + a_x * (w0 * v1 - w1 * v0)
     x, y, z, w = q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6]
-    R = np.empty((3, 3))
-    quat_to_matrix(x, y, z, w, R)
+    R = quat_rows(x, y, z, w)
     for i in range(3):
-        out[iq + i] = q[iq + i] + R[i, 0] * p0 + R[i, 1] * p1 + R[i, 2] * p2
+        out[iq + i] = q[iq + i] + R[3 * i] * p0 + R[3 * i + 1] * p1 + R[3 * i + 2] * p2
     bx, by, bz, bw = sh * w0, sh * w1, sh * w2, ch          # q0 (x) q_exp (Hamilton product)
     nx_ = w * bx + x * bw + y * bz - z * by
     ny_ = w * by - x * bz + y * bw + z * bx
@@ -953,21 +989,26 @@ def _ff_integrate(q, dq, iq, iv, out):
 @njit(cache=True, error_model="numpy")
 def dexp_inv_into(k, inc, i):
     """``k[i:i+6] <- k + 1/2 ad_inc k + 1/12 ad_inc^2 k`` (body twists ``[linear; angular]``, docs/model.md §8)."""
-    a = np.empty(6)
-    b = np.empty(6)
-    for r in range(2):
-        src = k[i:i + 6] if r == 0 else a
-        dst = a if r == 0 else b
-        l0, l1, l2, w0, w1, w2 = inc[i], inc[i + 1], inc[i + 2], inc[i + 3], inc[i + 4], inc[i + 5]
-        b0, b1, b2, c0, c1, c2 = src[0], src[1], src[2], src[3], src[4], src[5]
-        dst[0] = (w1 * b2 - w2 * b1) + (l1 * c2 - l2 * c1)
-        dst[1] = (w2 * b0 - w0 * b2) + (l2 * c0 - l0 * c2)
-        dst[2] = (w0 * b1 - w1 * b0) + (l0 * c1 - l1 * c0)
-        dst[3] = w1 * c2 - w2 * c1
-        dst[4] = w2 * c0 - w0 * c2
-        dst[5] = w0 * c1 - w1 * c0
-    for r in range(6):
-        k[i + r] = k[i + r] + 0.5 * a[r] + b[r] / 12.0
+    l0, l1, l2, w0, w1, w2 = inc[i], inc[i + 1], inc[i + 2], inc[i + 3], inc[i + 4], inc[i + 5]
+    b0, b1, b2, c0, c1, c2 = k[i], k[i + 1], k[i + 2], k[i + 3], k[i + 4], k[i + 5]
+    a0 = (w1 * b2 - w2 * b1) + (l1 * c2 - l2 * c1)         # a = ad_inc k
+    a1 = (w2 * b0 - w0 * b2) + (l2 * c0 - l0 * c2)
+    a2 = (w0 * b1 - w1 * b0) + (l0 * c1 - l1 * c0)
+    a3 = w1 * c2 - w2 * c1
+    a4 = w2 * c0 - w0 * c2
+    a5 = w0 * c1 - w1 * c0
+    e0 = (w1 * a2 - w2 * a1) + (l1 * a5 - l2 * a4)         # ad_inc a
+    e1 = (w2 * a0 - w0 * a2) + (l2 * a3 - l0 * a5)
+    e2 = (w0 * a1 - w1 * a0) + (l0 * a4 - l1 * a3)
+    e3 = w1 * a5 - w2 * a4
+    e4 = w2 * a3 - w0 * a5
+    e5 = w0 * a4 - w1 * a3
+    k[i] = b0 + 0.5 * a0 + e0 / 12.0
+    k[i + 1] = b1 + 0.5 * a1 + e1 / 12.0
+    k[i + 2] = b2 + 0.5 * a2 + e2 / 12.0
+    k[i + 3] = c0 + 0.5 * a3 + e3 / 12.0
+    k[i + 4] = c1 + 0.5 * a4 + e4 / 12.0
+    k[i + 5] = c2 + 0.5 * a5 + e5 / 12.0
 
 
 @njit(cache=True, error_model="numpy")

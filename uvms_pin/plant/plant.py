@@ -312,6 +312,18 @@ class Plant:
             d = tls.buoyancy_data = model.createData()
         return pin.computeGeneralizedGravity(model, d, q)
 
+    def buoyancy_function(self):
+        """``f(q) -> G_B``: :meth:`buoyancy_forces` with its own Pinocchio data, for one loop in one thread
+        (no per-call lookups; each call's result may be the same array, overwritten by the next)."""
+        model = self.__dict__.get("_buoyancy_model")
+        if model is None:
+            model = self._build_buoyancy_model()
+        if model is False:
+            zeros = np.zeros(self.n)
+            return lambda q: zeros
+        data, gravity = model.createData(), pin.computeGeneralizedGravity
+        return lambda q: gravity(model, data, q)
+
     def _build_buoyancy_model(self):
         if not (self._IC[3] & K.FLAG_BUOYANCY):
             model = False

@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..physics.thrusters import poly_thrusts
 from . import kernels as K
 
 __all__ = ["CompiledStepper", "ManifoldStepper", "compiled_stepper"]
@@ -188,26 +189,51 @@ class ManifoldStepper:
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._veh = veh
         self._n_u = layout.nu - (0 if veh is None else veh.nu)
-        args = (self._model, self._pd, self._qs, self._vs, self._IC2, self.W)
+        self._args = (self._model, self._pd, self._qs, self._vs, self._IC2, self.W)
         if veh is None:
-            self._stage = _stage_entry(K.rk4_stage, args, self._n_u)
+            self._stage = _stage_entry(K.rk4_stage, self._args, self._n_u)
+            self.step = self._step
         else:
-            vin = veh.kernel_input(np.zeros(veh.nu))
-            self._stage = _stage_entry(K.rk4_stage_vehicle, args, self._n_u, vin)
+            self._thrusts = _thrust_writer(veh)
+            self._stage = _stage_entry(K.rk4_stage_vehicle, self._args, self._n_u, self._thrusts(np.zeros(veh.nu)))
+            self._u = None
+            self.step = self._step_vehicle
 
-    def step(self, k: int, dt: float, u: np.ndarray) -> int:
+    def _step(self, k: int, dt: float, u: np.ndarray) -> int:
         """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
         crba, nle, stage = pin.crba, pin.nonLinearEffects, self._stage
-        m, d, qs, vs, IC2, W = self._model, self._pd, self._qs, self._vs, self._IC2, self.W
-        if self._veh is None:
-            for s in range(4):
-                st = stage(s, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-                if st:
-                    return st
-            return 0
-        ua, vin = u[:self._n_u], self._veh.kernel_input(u[self._n_u:])
-        for s in range(4):
-            st = stage(s, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin)
-            if st:
-                return st
-        return 0
+        m, d, qs, vs, IC2, W = self._args
+        return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+                or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+                or stage(2, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+                or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W))
+
+    def _step_vehicle(self, k: int, dt: float, u: np.ndarray) -> int:
+        if u is not self._u:                 # views of the input, made once per array (a run holds one)
+            self._u, self._ua, self._uv = u, u[:self._n_u], u[self._n_u:]
+        crba, nle, stage = pin.crba, pin.nonLinearEffects, self._stage
+        m, d, qs, vs, IC2, W = self._args
+        ua, vin = self._ua, self._thrusts(self._uv)
+        return (stage(0, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin)
+                or stage(1, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin)
+                or stage(2, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin)
+                or stage(3, k, dt, ua, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, vin))
+
+
+def _thrust_writer(veh):
+    """``write(u) -> f``: the vehicle actuation's ``kernel_input`` of the held commands ``u`` (a contiguous float
+    vector), into one array it returns each time (overwritten by the next call); polynomial curves are
+    evaluated by the compiled :func:`~uvms_pin.physics.thrusters.poly_thrusts` without type dispatch."""
+    table = veh.polynomial_table()
+    out = np.empty(veh.nu)
+    if not table.shape[0]:
+        def write(u):
+            out[:] = veh.kernel_input(u)
+            return out
+        return write
+    poly = K.compiled_entry(poly_thrusts, table, out, out)
+
+    def write(u):
+        poly(table, u, out)                  # clips each command to [-1, 1] itself
+        return out
+    return write
