@@ -30,7 +30,7 @@ import math
 import numba
 import numpy as np
 
-from ..plant.kernels import compiled_entry
+from ..plant.kernels import compiled_entry, unowned
 from .rbf import gaussian_rbf_flat
 from .surfaces import linear_joint, nftsm_joint
 from .vehicle_kernels import station_law
@@ -359,6 +359,7 @@ def pd_run_step(buf, x, k):
     The gains ``K`` (2, n) are the buffer's constants. Returns pd_law's status, or 3 when the
     command is not finite (its value is then the buffer's held ``u``); row ``k`` is written on 0.
     """
+    buf, x = unowned(buf), unowned(x)
     q, v, z, q_d, v_d, _ = run_measurement(buf, x, k)
     n = v.shape[0]
     u, status = pd_law(q, v, z, q_d, v_d, buf[0:0], run_constants(buf).reshape((2, n)))
@@ -384,6 +385,7 @@ def cascade_run_step(buf, x, M, C, g, k):
 
     Returns :func:`cascade_law`'s status (on a non-zero status row ``k`` is not written).
     """
+    buf, x = unowned(buf), unowned(x)
     q, v, z, q_d, v_d, a_d = run_measurement(buf, x, k)
     n = q_d.shape[0]
     params = run_constants(buf)
@@ -422,6 +424,7 @@ def uvms_run_step(buf, x, M, C, g, G, G_B, k):
 
     Returns the cascade law's status, or :data:`STATUS_WRENCH`; row ``k`` is written on 0.
     """
+    buf, x = unowned(buf), unowned(x)
     q, v, z, q_d, v_d, a_d = run_measurement(buf, x, k)
     c = run_constants(buf)
     na, nza, nua = int(c[0]), int(c[1]), int(c[2])

@@ -40,6 +40,8 @@ import math
 import numba
 import numpy as np
 from numba import njit
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from ..physics.actuation import dc_motor_current_rate
 
@@ -117,6 +119,25 @@ def compiled_entry(kernel, *args):
     if compile_for is None:
         return kernel
     return compile_for(tuple(numba.typeof(a) for a in args))
+
+
+# ----------------------------------------------------------------------------- unowned views
+@intrinsic
+def _as_voidptr(typingctx, addr):
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+    return types.voidptr(addr), codegen
+
+
+@njit(cache=True, error_model="numpy")
+def unowned(a):
+    """A view of the contiguous 1-D array ``a`` that numba does not reference-count (no meminfo).
+
+    Every array a kernel passes to a helper or slices is reference-counted with an atomic increment and
+    decrement; on the views of a run's buffer, which the caller keeps alive through the call, they are
+    pure cost (about 15 % of a paper step). Only for views that do not outlive the call that makes them.
+    """
+    return numba.carray(_as_voidptr(a.ctypes.data), a.shape[0], a.dtype)
 
 
 # ----------------------------------------------------------------------------- small algebra
@@ -906,6 +927,7 @@ def _accept(W, nx, ob, oX, row):
 def euler_stage(k, dt, u, Mu, nle, IC2, W):
     """The semi-implicit Euler step ``k`` (the arithmetic of
     :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``."""
+    W, IC2, u, nle = unowned(W), unowned(IC2), unowned(u), unowned(nle)
     (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
      o_ws) = run_header(IC2)
     n = IC2[6]
@@ -1044,6 +1066,7 @@ def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
     the stage increment, docs/model.md §8). Returns a status (0: ok; the codes of :func:`xdot`;
     :data:`STATUS_OUT_OF_BOUNDS` + entry).
     """
+    W, IC2, u, nle = unowned(W), unowned(IC2), unowned(u), unowned(nle)
     nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
     status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], F, IC2, uc, W, o_ws, W, 2 * nx + s * ndx)
     if status:
@@ -1056,6 +1079,7 @@ def rk4_stage_vehicle(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     """:func:`rk4_stage` of a floating vehicle's model, its actuation as :func:`xdot_vehicle` (``veh_in``:
     the vehicle actuation's kernel input of the held command; ``B`` and the time constants in the run's
     buffer)."""
+    W, IC2, u, nle, veh_in = unowned(W), unowned(IC2), unowned(u), unowned(nle), unowned(veh_in)
     nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
     oB, kB, oT, nT, i_zv = run_header(IC2)[12:17]
     status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], F, IC2, uc,
