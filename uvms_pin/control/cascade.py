@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import ParameterError, StateError
 from .base import NO_ERROR, ControllerBase, NNState, RunLoop, check_size, declared_size, listed
@@ -357,10 +358,17 @@ class CascadeNNController(ControllerBase):
         L = self.layout
         q, v = x[:L.nq], x[L.nq:L.nq + L.nv]
         law = compiled_entry(cascade_run_step, buf, x, *terms(q, v), 0)   # the types of every call's arguments
+        rigid = getattr(self.nominal, "pinocchio_terms", None) if self._terms == self.nominal.kernel_terms else None
+        if rigid is not None:         # kernel_terms' three Pinocchio calls made here: one Python call less a step
+            m, d = rigid()
+            crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
 
-        def update(k):
-            M, C, g = terms(q, v)
-            return law(buf, x, M, C, g, k)
+            def update(k):
+                return law(buf, x, crba(m, d, q), coriolis(m, d, q, v), gravity(m, d, q), k)
+        else:
+            def update(k):
+                M, C, g = terms(q, v)
+                return law(buf, x, M, C, g, k)
 
         run.update = update
         run.on_error({code: f"{self.label}: non-finite entries in {text}" for code, text in STATUS_NAMES.items()})

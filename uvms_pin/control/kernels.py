@@ -385,7 +385,7 @@ def cascade_run_step(buf, x, M, C, g, k):
 
     Returns :func:`cascade_law`'s status (on a non-zero status row ``k`` is not written).
     """
-    buf, x = unowned(buf), unowned(x)
+    buf, x, M, C, g = unowned(buf), unowned(x), unowned(M), unowned(C), unowned(g)
     q, v, z, q_d, v_d, a_d = run_measurement(buf, x, k)
     n = q_d.shape[0]
     params = run_constants(buf)
@@ -424,7 +424,8 @@ def uvms_run_step(buf, x, M, C, g, G, G_B, k):
 
     Returns the cascade law's status, or :data:`STATUS_WRENCH`; row ``k`` is written on 0.
     """
-    buf, x = unowned(buf), unowned(x)
+    buf, x, M, C, g = unowned(buf), unowned(x), unowned(M), unowned(C), unowned(g)
+    G, G_B = unowned(G), unowned(G_B)
     q, v, z, q_d, v_d, a_d = run_measurement(buf, x, k)
     c = run_constants(buf)
     na, nza, nua = int(c[0]), int(c[1]), int(c[2])

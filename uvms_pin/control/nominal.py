@@ -123,6 +123,11 @@ class RigidNominal:
         g = pin.computeGeneralizedGravity(m, d, q)     # G(q)
         return M, C, g
 
+    def pinocchio_terms(self):
+        """``(model, data)``: :meth:`kernel_terms` is ``crba``, ``computeCoriolisMatrix`` and
+        ``computeGeneralizedGravity`` on them (a compiled control loop makes the three calls itself)."""
+        return self._model, self._data
+
     def __repr__(self) -> str:
         return f"RigidNominal({self.arm!r})"
 

@@ -131,13 +131,19 @@ def _as_voidptr(typingctx, addr):
 
 @njit(cache=True, error_model="numpy")
 def unowned(a):
-    """A view of the contiguous 1-D array ``a`` that numba does not reference-count (no meminfo).
+    """A view of the C-contiguous array ``a`` that numba does not reference-count (no meminfo).
 
     Every array a kernel passes to a helper or slices is reference-counted with an atomic increment and
     decrement; on the views of a run's buffer, which the caller keeps alive through the call, they are
-    pure cost (about 15 % of a paper step). Only for views that do not outlive the call that makes them.
+    pure cost (about 15 % of a paper step).
+
+    Only on a kernel's own arguments (its caller holds them for the whole call), and only for views that
+    do not outlive that call: numba frees a local array after its last use, so an unowned view of an
+    array the kernel allocates would dangle.
     """
-    return numba.carray(_as_voidptr(a.ctypes.data), a.shape[0], a.dtype)
+    if not a.flags.c_contiguous:
+        raise ValueError("unowned: the array is not C-contiguous")
+    return numba.carray(_as_voidptr(a.ctypes.data), a.shape, a.dtype)
 
 
 # ----------------------------------------------------------------------------- small algebra
@@ -927,7 +933,7 @@ def _accept(W, nx, ob, oX, row):
 def euler_stage(k, dt, u, Mu, nle, IC2, W):
     """The semi-implicit Euler step ``k`` (the arithmetic of
     :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``."""
-    W, IC2, u, nle = unowned(W), unowned(IC2), unowned(u), unowned(nle)
+    W, IC2, u, Mu, nle = unowned(W), unowned(IC2), unowned(u), unowned(Mu), unowned(nle)
     (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
      o_ws) = run_header(IC2)
     n = IC2[6]
@@ -1066,7 +1072,7 @@ def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
     the stage increment, docs/model.md §8). Returns a status (0: ok; the codes of :func:`xdot`;
     :data:`STATUS_OUT_OF_BOUNDS` + entry).
     """
-    W, IC2, u, nle = unowned(W), unowned(IC2), unowned(u), unowned(nle)
+    W, IC2, u, Mu, nle = unowned(W), unowned(IC2), unowned(u), unowned(Mu), unowned(nle)
     nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
     status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], F, IC2, uc, W, o_ws, W, 2 * nx + s * ndx)
     if status:
@@ -1079,7 +1085,8 @@ def rk4_stage_vehicle(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     """:func:`rk4_stage` of a floating vehicle's model, its actuation as :func:`xdot_vehicle` (``veh_in``:
     the vehicle actuation's kernel input of the held command; ``B`` and the time constants in the run's
     buffer)."""
-    W, IC2, u, nle, veh_in = unowned(W), unowned(IC2), unowned(u), unowned(nle), unowned(veh_in)
+    W, IC2, u, Mu, nle = unowned(W), unowned(IC2), unowned(u), unowned(Mu), unowned(nle)
+    veh_in = unowned(veh_in)
     nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
     oB, kB, oT, nT, i_zv = run_header(IC2)[12:17]
     status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], F, IC2, uc,
