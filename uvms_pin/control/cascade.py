@@ -40,6 +40,9 @@ from .nominal import FullNominal, NoNominal, RigidNominal
 from .rbf import RBFGrid, RBFLayer
 from .surfaces import linear_terms, nftsm_terms
 
+#: The Pinocchio functions of a :class:`RigidNominal`'s terms ``(M, C, g)``, in order.
+RIGID_TERMS = (pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity)
+
 __all__ = ["CascadeNNController", "SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "cascade_parts",
            "check_nominal"]
 
@@ -352,16 +355,15 @@ class CascadeNNController(ControllerBase):
         parts = self.compiled_parts()
         if parts is None:
             return None
-        params, terms = parts
+        params, terms, rigid = parts
         run = RunLoop(params, state, self.n, ("w1_norm", "w2_norm"), reference, period, steps)
         buf = run.buffer
         L = self.layout
         q, v = x[:L.nq], x[L.nq:L.nq + L.nv]
         law = compiled_entry(cascade_run_step, buf, x, *terms(q, v), 0)   # the types of every call's arguments
-        rigid = getattr(self.nominal, "pinocchio_terms", None) if self._terms == self.nominal.kernel_terms else None
-        if rigid is not None:         # kernel_terms' three Pinocchio calls made here: one Python call less a step
-            m, d = rigid()
-            crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        if rigid is not None:         # terms' three Pinocchio calls made here: one Python call less a step
+            m, d = rigid
+            crba, coriolis, gravity = RIGID_TERMS
 
             def update(k):
                 return law(buf, x, crba(m, d, q), coriolis(m, d, q, v), gravity(m, d, q), k)
@@ -375,12 +377,15 @@ class CascadeNNController(ControllerBase):
         return run
 
     def compiled_parts(self):
-        """``(params, terms)`` for a compiled loop -- the law's packed constants and ``terms(q, v) -> (M, C, g)``
-        of the nominal model -- or None when the loop must call :meth:`update_trusted` (joints that are not
-        all revolute or prismatic, or a nominal model that is not one of uvms_pin's)."""
+        """``(params, terms, rigid)`` for a compiled loop -- the law's packed constants, ``terms(q, v) -> (M, C,
+        g)`` of the nominal model and, for a :class:`RigidNominal`, its Pinocchio ``(model, data)`` (``terms``
+        is then :data:`RIGID_TERMS` on them; else None) -- or None when the loop must call
+        :meth:`update_trusted` (joints that are not all revolute or prismatic, or a nominal model that is
+        not one of uvms_pin's)."""
         if not (self.geometry.euclidean and self._trusted_nominal):
             return None
-        return self._params, self._terms
+        rigid = self.nominal.pinocchio_terms() if isinstance(self.nominal, RigidNominal) else None
+        return self._params, self._terms, rigid
 
     def _check_state(self, state):
         try:

@@ -26,6 +26,7 @@ from ..physics.actuation import DCMotors
 from ..plant.state import StateLayout
 from ..plant.kernels import compiled_entry
 from .base import Measurement, RunLoop, check_measurement, check_period, check_reference
+from .cascade import RIGID_TERMS
 from .kernels import STATUS_NAMES, STATUS_WRENCH, uvms_run_step
 from .vehicle import StationKeeping
 
@@ -215,7 +216,7 @@ class UVMSController:
         names = tuple(self.signals(state))
         if arm_parts is None or veh_parts is None or len(names) != 6:
             return None
-        params, terms = arm_parts
+        params, terms, rigid = arm_parts
         P, restoring = veh_parts
         arm, veh = state
         consts = np.concatenate([[len(params), self._nza, self._nua], params, P])
@@ -226,10 +227,18 @@ class UVMSController:
         law = compiled_entry(uvms_run_step, buf, x, *terms(qa, va), *restoring(q), 0)   # every call's types
         wrench = run.state[4]
 
-        def update(k):
-            M, C, g = terms(qa, va)
-            G, G_B = restoring(q)
-            return law(buf, x, M, C, g, G, G_B, k)
+        if rigid is not None:         # the arm nominal's three Pinocchio calls made here (CascadeNNController.run_loop)
+            m, d = rigid
+            crba, coriolis, gravity = RIGID_TERMS
+
+            def update(k):
+                G, G_B = restoring(q)
+                return law(buf, x, crba(m, d, qa), coriolis(m, d, qa, va), gravity(m, d, qa), G, G_B, k)
+        else:
+            def update(k):
+                M, C, g = terms(qa, va)
+                G, G_B = restoring(q)
+                return law(buf, x, M, C, g, G, G_B, k)
 
         run.update = update
         messages = {code: f"{self.arm.label}: non-finite entries in {text}" for code, text in STATUS_NAMES.items()}
