@@ -222,10 +222,11 @@ class ManifoldStepper:
 
 def _thrust_writer(veh):
     """``write(u) -> f``: the vehicle actuation's ``kernel_input`` of the held commands ``u`` (a contiguous float
-    vector), into one array it returns each time (overwritten by the next call); polynomial curves are
-    evaluated by the compiled :func:`~uvms_pin.physics.thrusters.poly_thrusts` without type dispatch."""
-    table = veh.polynomial_table()
-    out = np.empty(veh.nu)
+    vector), into one array it returns each time (overwritten by the next call); thrusters' polynomial curves
+    are evaluated by the compiled :func:`~uvms_pin.physics.thrusters.poly_thrusts` without type dispatch."""
+    polynomials = getattr(veh, "polynomial_table", None)      # thrusters have one; a body wrench has not
+    table = np.zeros((0, 0)) if polynomials is None else polynomials()
+    out = np.empty(veh.kernel_input(np.zeros(veh.nu)).shape[0])
     if not table.shape[0]:
         def write(u):
             out[:] = veh.kernel_input(u)
