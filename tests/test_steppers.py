@@ -141,3 +141,17 @@ def test_a_held_vehicle_wrench_reaches_the_compiled_stages(rexrov):
         x = rk4_step(plant, res.t[k], x, res.u[k], 1e-3, held[k])
         got = np.concatenate([res.q[k + 1], res.v[k + 1], res.z[k + 1]])
         np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12)
+
+
+def test_unowned_views_share_memory_and_refuse_strided_arrays():
+    """The hot kernels' views without reference counts (``unowned``): the same memory and shape, for float
+    and integer vectors and matrices; a strided array is refused rather than misread."""
+    a = np.arange(6.0)
+    view = K.unowned(a)
+    view[2] = -1.0
+    assert a[2] == -1.0 and view.shape == (6,) and not view.flags["OWNDATA"]
+    m = np.arange(12.0).reshape(3, 4)
+    np.testing.assert_array_equal(K.unowned(m), m)
+    np.testing.assert_array_equal(K.unowned(np.arange(5)), np.arange(5))
+    with pytest.raises(ValueError, match="not C-contiguous"):
+        K.unowned(np.arange(10.0)[::2])

@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import ParameterError, StateError
 from ..physics.actuation import DCMotors
@@ -217,14 +218,15 @@ class UVMSController:
         if arm_parts is None or veh_parts is None or len(names) != 6:
             return None
         params, terms, rigid = arm_parts
-        P, restoring = veh_parts
+        P, (mv, dv, buoyancy) = veh_parts
+        gravity_v = pin.computeGeneralizedGravity
         arm, veh = state
         consts = np.concatenate([[len(params), self._nza, self._nua], params, P])
         run = RunLoop(consts, (arm.W1_hat, arm.W2_hat, veh.integral, veh.error, veh.wrench, [veh.scale]), self.nu,
                       names, reference, period, steps)
         buf, nq, nv = run.buffer, int(self.layout.nq), int(self.layout.nv)
         q, qa, va = x[:nq], x[7:nq], x[nq + 6:nq + nv]
-        law = compiled_entry(uvms_run_step, buf, x, *terms(qa, va), *restoring(q), 0)   # every call's types
+        law = compiled_entry(uvms_run_step, buf, x, *terms(qa, va), gravity_v(mv, dv, q), buoyancy(q), 0)  # types
         wrench = run.state[4]
 
         if rigid is not None:         # the arm nominal's three Pinocchio calls made here (CascadeNNController.run_loop)
@@ -232,13 +234,12 @@ class UVMSController:
             crba, coriolis, gravity = RIGID_TERMS
 
             def update(k):
-                G, G_B = restoring(q)
-                return law(buf, x, crba(m, d, qa), coriolis(m, d, qa, va), gravity(m, d, qa), G, G_B, k)
+                return law(buf, x, crba(m, d, qa), coriolis(m, d, qa, va), gravity(m, d, qa), gravity_v(mv, dv, q),
+                           buoyancy(q), k)
         else:
             def update(k):
                 M, C, g = terms(qa, va)
-                G, G_B = restoring(q)
-                return law(buf, x, M, C, g, G, G_B, k)
+                return law(buf, x, M, C, g, gravity_v(mv, dv, q), buoyancy(q), k)
 
         run.update = update
         messages = {code: f"{self.arm.label}: non-finite entries in {text}" for code, text in STATUS_NAMES.items()}

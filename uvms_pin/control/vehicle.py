@@ -452,19 +452,16 @@ class StationKeeping(ControllerBase):
         return u, StationState(xi, e, w, s)
 
     def compiled_parts(self):
-        """``(P, restoring)`` for a compiled loop -- the law's packed constants and ``restoring(q) -> (G, G_B)``,
-        the nominal's generalized gravity and buoyancy (g_hat = G - G_B) -- or None when the loop must call
-        :meth:`update_trusted` (the arm's feed-forward is on, or the thrust curves invert in Python)."""
+        """``(P, (model, data, buoyancy))`` for a compiled loop -- the law's packed constants, and the nominal's
+        generalized gravity ``G = computeGeneralizedGravity(model, data, q)`` and buoyancy ``G_B = buoyancy(q)``
+        (g_hat = G - G_B; ``data`` is the run's own) -- or None when the loop must call :meth:`update_trusted`
+        (the arm's feed-forward is on, or the thrust curves invert in Python)."""
         self._require_bound()
         if self.feedforward or not (self.allocator is None or self._commands_in_kernel):
             return None
         fast = getattr(self.nominal, "buoyancy_function", None)       # a Plant's; else its buoyancy_forces
         buoyancy = fast() if callable(fast) else self._buoyancy
-        model, data, gravity = self._model, self._model.createData(), pin.computeGeneralizedGravity
-
-        def restoring(q):             # _restoring_terms with the run's own Pinocchio data
-            return gravity(model, data, q), buoyancy(q)
-        return self._P, restoring
+        return self._P, (self._model, self._model.createData(), buoyancy)
 
     def _restoring_terms(self, q):
         """``(G, G_B)`` (nv,): the nominal's generalized gravity and buoyancy at ``q``, whose base rows give

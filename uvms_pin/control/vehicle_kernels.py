@@ -16,37 +16,35 @@ import numpy as np
 from numba import njit
 
 from ..physics.thrusters import poly_command
-from ..plant.kernels import quat_to_matrix
+from ..plant.kernels import quat_rows
 
-__all__ = ["log3", "pose_error_into", "station_law", "pack_station"]
+__all__ = ["log3", "log3_rows", "pose_error_into", "station_law", "pack_station"]
 
 
 @njit(cache=True)
-def log3(R):
-    """The rotation vector (3,) of a rotation matrix (rad): ``theta * axis`` with ``theta`` in [0, pi].
+def log3_rows(r):
+    """The rotation vector ``theta * axis`` (3 floats, rad, ``theta`` in [0, pi]) of a rotation matrix given
+    row-major as 9 floats (:func:`~uvms_pin.plant.kernels.quat_rows`).
 
     ``theta = atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2)``; near 0 the series ``(1 + theta^2 / 6) vee / 2``,
     near pi the axis from the symmetric part (the tests compare with ``pinocchio.log3`` to 1e-12).
     """
-    a0 = 0.5 * (R[2, 1] - R[1, 2])
-    a1 = 0.5 * (R[0, 2] - R[2, 0])
-    a2 = 0.5 * (R[1, 0] - R[0, 1])
+    a0 = 0.5 * (r[7] - r[5])
+    a1 = 0.5 * (r[2] - r[6])
+    a2 = 0.5 * (r[3] - r[1])
     s = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    c = 0.5 * (r[0] + r[4] + r[8] - 1.0)
     theta = math.atan2(s, c)
-    out = np.empty(3)
     if s < 1e-5 and c > 0.0:                       # small angle: theta / sin(theta) = 1 + theta^2 / 6 + ...
         f = 1.0 + theta * theta / 6.0
-        out[0], out[1], out[2] = f * a0, f * a1, f * a2
-        return out
+        return f * a0, f * a1, f * a2
     if c > -0.99:                                   # away from pi: theta / sin(theta) * vee
         f = theta / s
-        out[0], out[1], out[2] = f * a0, f * a1, f * a2
-        return out
+        return f * a0, f * a1, f * a2
     # near pi: R + I = 2 (1 - cos) n n^T + ...: the axis from the largest diagonal of (R + R^T)/2 - cos I
     b = np.empty(3)
     for i in range(3):
-        b[i] = max((R[i, i] - c) / (1.0 - c), 0.0)
+        b[i] = max((r[4 * i] - c) / (1.0 - c), 0.0)
     i = 0
     if b[1] > b[i]:
         i = 1
@@ -56,28 +54,35 @@ def log3(R):
     n[i] = math.sqrt(b[i])
     for j in range(3):
         if j != i:
-            n[j] = 0.5 * (R[i, j] + R[j, i]) / ((1.0 - c) * n[i])
+            n[j] = 0.5 * (r[3 * i + j] + r[3 * j + i]) / ((1.0 - c) * n[i])
     nn = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
     sign = 1.0 if n[0] * a0 + n[1] * a1 + n[2] * a2 >= 0.0 else -1.0
-    for j in range(3):
-        out[j] = sign * theta * n[j] / nn
+    return sign * theta * n[0] / nn, sign * theta * n[1] / nn, sign * theta * n[2] / nn
+
+
+@njit(cache=True)
+def log3(R):
+    """The rotation vector (3,) of a rotation matrix ``R`` (3, 3) (rad): :func:`log3_rows`, as an array."""
+    w = log3_rows((R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2]))
+    out = np.empty(3)
+    out[0], out[1], out[2] = w[0], w[1], w[2]
     return out
 
 
 @njit(cache=True)
 def pose_error_into(q_b, q_bd, e):
     """``e = [R^T (p_d - p); log3(R^T R_d)]`` (6,) of free-flyer configurations ``(p, x y z w)`` (7,)."""
-    R = np.empty((3, 3))
-    Rd = np.empty((3, 3))
-    quat_to_matrix(q_b[3], q_b[4], q_b[5], q_b[6], R)
-    quat_to_matrix(q_bd[3], q_bd[4], q_bd[5], q_bd[6], Rd)
+    R = quat_rows(q_b[3], q_b[4], q_b[5], q_b[6])
+    Rd = quat_rows(q_bd[3], q_bd[4], q_bd[5], q_bd[6])
     for i in range(3):
-        e[i] = (R[0, i] * (q_bd[0] - q_b[0]) + R[1, i] * (q_bd[1] - q_b[1]) + R[2, i] * (q_bd[2] - q_b[2]))
-    Rr = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            Rr[i, j] = R[0, i] * Rd[0, j] + R[1, i] * Rd[1, j] + R[2, i] * Rd[2, j]
-    w = log3(Rr)
+        e[i] = (R[i] * (q_bd[0] - q_b[0]) + R[3 + i] * (q_bd[1] - q_b[1]) + R[6 + i] * (q_bd[2] - q_b[2]))
+    Rr = (R[0] * Rd[0] + R[3] * Rd[3] + R[6] * Rd[6], R[0] * Rd[1] + R[3] * Rd[4] + R[6] * Rd[7],
+          R[0] * Rd[2] + R[3] * Rd[5] + R[6] * Rd[8],
+          R[1] * Rd[0] + R[4] * Rd[3] + R[7] * Rd[6], R[1] * Rd[1] + R[4] * Rd[4] + R[7] * Rd[7],
+          R[1] * Rd[2] + R[4] * Rd[5] + R[7] * Rd[8],
+          R[2] * Rd[0] + R[5] * Rd[3] + R[8] * Rd[6], R[2] * Rd[1] + R[5] * Rd[4] + R[8] * Rd[7],
+          R[2] * Rd[2] + R[5] * Rd[5] + R[8] * Rd[8])          # R^T R_d, row-major
+    w = log3_rows(Rr)
     e[3], e[4], e[5] = w[0], w[1], w[2]
 
 
