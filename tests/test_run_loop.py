@@ -238,3 +238,12 @@ def test_a_non_finite_uvms_reference_stops_both_loops_with_the_same_message(uvms
     slow = simulate(uvms.plant, General(ctrl), ref, **kw)
     assert fast.status == "diverged" and len(fast) == 20
     assert_same_runs(fast, slow)
+
+
+def test_the_results_own_their_memory_not_the_run_buffers(setup):
+    """The compiled loop writes into a run buffer and the stepper's; the Results copy out of them, so that
+    writing into one result cannot change another's arrays (or a buffer a later run reuses)."""
+    plant, ref = setup
+    res = simulate(plant, NFTSMController(), ref, duration=0.05)
+    arrays = [res.q, res.v, res.z, res.u, res.u_cmd, res.p, res.delta, *res.signals.values()]
+    assert all(a.flags["OWNDATA"] and a.base is None for a in arrays)

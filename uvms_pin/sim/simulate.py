@@ -416,8 +416,6 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     if progress is not None and status == "complete":
         progress(1.0)
     K = last + 1
-    if run is not None:                      # the records own their memory, not the run's buffer
-        U, Ucmd, S = U[:K].copy(), Ucmd[:K].copy(), S[:K].copy()
     info = {"status": status, "message": message, "dt": dt, "control_period": T, "integrator": integrator,
             "duration": duration, "wall_time": time.perf_counter() - t0, **dict(meta or {})}
     if info_cause is not None:
@@ -425,6 +423,7 @@ def simulate(plant, controller, reference, *, disturbance=None, duration: float 
     D = table.table[0:2 * K - 1:2].copy() if table is not None and K else np.zeros((K, nv))
     if held is not None:
         D = D + held[:K]
+    # Results copies every array it is given: the records own their memory, not the run's buffers
     res = Results(t=ts[:K], q=X[:K, :nq], v=X[:K, nq:nq + nv], z=X[:K, nq + nv:], u=U[:K], u_cmd=Ucmd[:K],
                   q_d=Qd[:K], v_d=Vd[:K], p=plant.ee_positions(X[:K, :nq]) if K else np.zeros((0, 3)),
                   p_d=Pd[:K], delta=D, signals={s: S[:K, i] for i, s in enumerate(signal_names)},
