@@ -37,6 +37,9 @@ from .state import StateLayout
 
 __all__ = ["Plant"]
 
+_F64 = np.dtype(np.float64)
+
+
 class PlantData:
     """Scratch space of one caller of a :class:`Plant`: Pinocchio's ``Data`` and the compiled kernels'
     workspace.
@@ -140,6 +143,7 @@ class Plant:
         s(self, "_model", robot.model)
         s(self, "_tls", threading.local())
         s(self, "_zero_n", np.zeros(n))
+        s(self, "_shape_n", (n,))
         s(self, "_dist_at", None if disturbance is None else getattr(disturbance, "value_at", disturbance))
         self._pack()
         M0 = self.mass_matrix(pin.neutral(self._model))
@@ -445,8 +449,8 @@ class Plant:
         d = self._dist_at
         if d is not None:
             d = d(t)
-            if delta is None and type(d) is np.ndarray and d.dtype == np.float64 and d.shape == (self.n,):
-                return d                           # the common case, checked fast
+            if delta is None and type(d) is np.ndarray and d.dtype is _F64 and d.shape == self._shape_n:
+                return d                           # the common case, checked fast (identity of the dtype)
             d = np.asarray(d, dtype=float)
             if delta is not None:
                 d = d + np.asarray(delta, dtype=float)
