@@ -854,16 +854,18 @@ def xdot_vehicle(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S=None):
 
 @njit(cache=True, error_model="numpy")
 def frame_positions(Q, F, IC, joint, p_frame):
-    """World positions (N, 3) of a point fixed in a joint frame, for N configurations (N, nq).
+    """World positions (N, 3) of a point fixed in a joint frame, for N configurations ``Q`` (N, nq), C-contiguous.
 
     ``joint`` is the 0-based carrying joint, ``p_frame`` (3,) the point in its frame
     (the end-effector frame's origin); one compiled loop instead of N Pinocchio calls.
     """
     N = Q.shape[0]
-    out = np.empty((N, 3))
     o = IC.shape[0] - IC.shape[0]   # 0 as a run-time value: one compiled copy of the callees
     offs = ws_offsets(IC, o)
-    S = np.empty(offs[6])
+    buf = np.empty(3 * N + offs[6])
+    out = buf[:3 * N].reshape((N, 3))        # the result; it keeps buf alive, so S may be an unowned view
+    S = unowned(buf)[3 * N:]
+    Q, F, IC = unowned(Q), unowned(F), unowned(IC)
     cj = offs[0] + 9 * joint
     pj = offs[1] + 3 * joint
     for s in range(N):
