@@ -209,6 +209,8 @@ class ManifoldStepper:
                 or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W))
 
     def _step_vehicle(self, k: int, dt: float, u: np.ndarray) -> int:
+        """:meth:`_step` with ``u = (the arm's inputs, the vehicle's commands)``; the commands' steady thrusts are
+        evaluated once for the four stages."""
         if u is not self._u:                 # views of the input, made once per array (a run holds one)
             self._u, self._ua, self._uv = u, u[:self._n_u], u[self._n_u:]
         crba, nle, stage = pin.crba, pin.nonLinearEffects, self._stage
