@@ -76,6 +76,17 @@ def _stage_entry(kernel, args, nu, *extra):
                             IC2, W, *extra)
 
 
+def _rk4_stages(stepper, k: int, dt: float, u: np.ndarray) -> int:
+    """An RK4 step of a stepper (its ``_stage`` kernel on ``_args``): step k with ``u`` held; 0, or the kernel's
+    status (the state is then left as it was). The four stages are written out: one Python loop less a step."""
+    crba, nle, stage = pin.crba, pin.nonLinearEffects, stepper._stage
+    m, d, qs, vs, IC2, W = stepper._args
+    return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+            or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+            or stage(2, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
+            or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W))
+
+
 class _RunBuffer:
     """The buffer ``W`` of one run and the integer constants ``IC2`` that locate its parts
     (the layout is that of :func:`uvms_pin.plant.kernels.run_header`)."""
@@ -152,14 +163,7 @@ class CompiledStepper:
         self._stage = _stage_entry(K.rk4_stage, self._args, plant.layout.nu)
         self.step = self._rk4 if integrator == "rk4" else self._euler
 
-    def _rk4(self, k: int, dt: float, u: np.ndarray) -> int:
-        """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
-        crba, nle, stage = pin.crba, pin.nonLinearEffects, self._stage
-        m, d, qs, vs, IC2, W = self._args
-        return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-                or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-                or stage(2, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-                or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W))
+    _rk4 = _rk4_stages
 
     def _euler(self, k: int, dt: float, u: np.ndarray) -> int:
         m, d, q, v = self._model, self._pd, self._q, self._v
@@ -199,17 +203,10 @@ class ManifoldStepper:
             self._u = None
             self.step = self._step_vehicle
 
-    def _step(self, k: int, dt: float, u: np.ndarray) -> int:
-        """Step k with ``u`` held: 0, or the kernel's status (the state is then left as it was)."""
-        crba, nle, stage = pin.crba, pin.nonLinearEffects, self._stage
-        m, d, qs, vs, IC2, W = self._args
-        return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-                or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-                or stage(2, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-                or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W))
+    _step = _rk4_stages
 
     def _step_vehicle(self, k: int, dt: float, u: np.ndarray) -> int:
-        """:meth:`_step` with ``u = (the arm's inputs, the vehicle's commands)``; the commands' steady thrusts are
+        """:func:`_rk4_stages` with ``u = (the arm's inputs, the vehicle's commands)``; the commands' steady thrusts are
         evaluated once for the four stages."""
         if u is not self._u:                 # views of the input, made once per array (a run holds one)
             self._u, self._ua, self._uv = u, u[:self._n_u], u[self._n_u:]
