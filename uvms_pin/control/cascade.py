@@ -29,19 +29,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import ParameterError, StateError
 from .base import NO_ERROR, ControllerBase, NNState, RunLoop, check_size, declared_size, listed
 from .gains import CascadeGains, MotorConstants, gains_from_keywords
 from .kernels import (P_ROWS, SIGNALS, STATUS_NAMES, SURFACE_LINEAR, SURFACE_NFTSM, cascade_law,
                       cascade_run_step, compiled_entry, frobenius_norms, pack_params)
-from .nominal import FullNominal, NoNominal, RigidNominal
+from .nominal import RIGID_TERMS, FullNominal, NoNominal, RigidNominal
 from .rbf import RBFGrid, RBFLayer
 from .surfaces import linear_terms, nftsm_terms
-
-#: The Pinocchio functions of a :class:`RigidNominal`'s terms ``(M, C, g)``, in order.
-RIGID_TERMS = (pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity)
 
 __all__ = ["CascadeNNController", "SIGNALS", "SURFACE_LINEAR", "SURFACE_NFTSM", "cascade_parts",
            "check_nominal"]

@@ -85,6 +85,11 @@ class NoNominal:
         return f"NoNominal(n={self.n}, inertia={self.inertia.tolist()})"
 
 
+#: The Pinocchio functions of :meth:`RigidNominal.kernel_terms`, in order: ``crba`` (M, upper triangle),
+#: ``computeCoriolisMatrix`` (C(q, v)), ``computeGeneralizedGravity`` (G(q)).
+RIGID_TERMS = (pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity)
+
+
 class RigidNominal:
     """The rigid-body arm in air, from Pinocchio (docs/model.md sec. 2, without hydrodynamics).
 
@@ -118,14 +123,12 @@ class RigidNominal:
     def kernel_terms(self, q, v):
         """:meth:`terms` without checks; ``M_hat`` only in its upper triangle (as the kernel reads it)."""
         m, d = self._model, self._data
-        M = pin.crba(m, d, q)                          # M(q), upper triangle
-        C = pin.computeCoriolisMatrix(m, d, q, v)      # C(q, v)
-        g = pin.computeGeneralizedGravity(m, d, q)     # G(q)
-        return M, C, g
+        crba, coriolis, gravity = RIGID_TERMS
+        return crba(m, d, q), coriolis(m, d, q, v), gravity(m, d, q)   # M (upper triangle), C(q, v), G(q)
 
     def pinocchio_terms(self):
-        """``(model, data)``: :meth:`kernel_terms` is ``crba``, ``computeCoriolisMatrix`` and
-        ``computeGeneralizedGravity`` on them (a compiled control loop makes the three calls itself)."""
+        """``(model, data)``: :meth:`kernel_terms` is :data:`RIGID_TERMS` on them (a compiled control loop
+        makes the three calls itself)."""
         return self._model, self._data
 
     def __repr__(self) -> str:

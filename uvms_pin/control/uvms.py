@@ -27,8 +27,8 @@ from ..physics.actuation import DCMotors
 from ..plant.state import StateLayout
 from ..plant.kernels import compiled_entry
 from .base import Measurement, RunLoop, check_measurement, check_period, check_reference
-from .cascade import RIGID_TERMS
 from .kernels import STATUS_NAMES, STATUS_WRENCH, uvms_run_step
+from .nominal import RIGID_TERMS
 from .vehicle import StationKeeping
 
 __all__ = ["UVMSController", "UVMSState"]
