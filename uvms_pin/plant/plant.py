@@ -305,9 +305,7 @@ class Plant:
         at each hull's centre of buoyancy): a buoyancy force is the weight of that water, reversed, and
         ``computeGeneralizedGravity`` gives ``-J^T m g`` (docs/model.md §2.1 (buoyancy), §8).
         No checks on ``q`` (nq,) (a float array)."""
-        model = self.__dict__.get("_buoyancy_model")
-        if model is None:
-            model = self._build_buoyancy_model()
+        model = self._buoyancy_model()
         if model is False:
             return np.zeros(self.n)
         tls = self._tls
@@ -319,16 +317,18 @@ class Plant:
     def buoyancy_function(self):
         """``f(q) -> G_B``: :meth:`buoyancy_forces` with its own Pinocchio data, for one loop in one thread
         (no per-call lookups; each call's result may be the same array, overwritten by the next)."""
-        model = self.__dict__.get("_buoyancy_model")
-        if model is None:
-            model = self._build_buoyancy_model()
+        model = self._buoyancy_model()
         if model is False:
             zeros = np.zeros(self.n)
             return lambda q: zeros
         data, gravity = model.createData(), pin.computeGeneralizedGravity
         return lambda q: gravity(model, data, q)
 
-    def _build_buoyancy_model(self):
+    def _buoyancy_model(self):
+        """The displaced-water model of :meth:`buoyancy_forces` (built once), or False without buoyancy."""
+        model = self.__dict__.get("_buoyancy_cache")
+        if model is not None:
+            return model
         if not (self._IC[3] & K.FLAG_BUOYANCY):
             model = False
         else:
@@ -345,7 +345,7 @@ class Plant:
                 j = int(h.joint) + 1
                 model.inertias[j] = model.inertias[j] + pin.Inertia(B / g, np.asarray(h.r_B, float),
                                                                     np.zeros((3, 3)))
-        object.__setattr__(self, "_buoyancy_model", model)
+        object.__setattr__(self, "_buoyancy_cache", model)
         return model
 
     def kernel_constants(self):
