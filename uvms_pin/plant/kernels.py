@@ -171,15 +171,6 @@ def quat_rows(x, y, z, w):
 
 
 @njit(cache=True, error_model="numpy")
-def quat_to_matrix(x, y, z, w, R):
-    """``R`` (3, 3) := the rotation matrix of a unit quaternion (x, y, z, w) (:func:`quat_rows`)."""
-    r = quat_rows(x, y, z, w)
-    R[0, 0], R[0, 1], R[0, 2] = r[0], r[1], r[2]
-    R[1, 0], R[1, 1], R[1, 2] = r[3], r[4], r[5]
-    R[2, 0], R[2, 1], R[2, 2] = r[6], r[7], r[8]
-
-
-@njit(cache=True, error_model="numpy")
 def _rot_into(a0, a1, a2, c, s, S, o):
     """Rodrigues: ``S[o:o+9]`` (row-major) = rotation about unit axis a by the angle whose cosine and sine
     are (c, s)."""
