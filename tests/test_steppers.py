@@ -93,7 +93,7 @@ def test_manifold_steps_on_continuous_joints_equal_rk4_step():
 def test_buoyancy_forces_are_the_gravity_of_the_displaced_water(rexrov):
     """``Plant.buoyancy_forces`` (Pinocchio's generalized gravity of a tree whose inertias are the displaced
     water) equals the kernel's ``G_B`` on the UVMS and on the paper arm, to 1e-12; zero when dry."""
-    from uvms_pin.paper import paper_plant
+    from uvms_pin.paper import paper_plant, paper_reference
     from uvms_pin.physics.hydro import HydroParams
     rng = np.random.default_rng(9)
     for plant in (rexrov[1], paper_plant()):
@@ -155,3 +155,33 @@ def test_unowned_views_share_memory_and_refuse_strided_arrays():
     np.testing.assert_array_equal(K.unowned(np.arange(5)), np.arange(5))
     with pytest.raises(ValueError, match="not C-contiguous"):
         K.unowned(np.arange(10.0)[::2])
+
+
+def test_kernel_switches_leave_out_only_code_a_model_never_runs(rexrov):
+    """A fixed arm's kernels are compiled without the hull's, the free flyers' and the manifold's code
+    (switches None), the floating UVMS's with all of it, the Kinova's with the manifold's only; on the arm
+    the pruned derivative and end-effector positions are the bits of the kernels with every branch."""
+    from uvms_pin.paper import paper_plant, paper_reference
+
+    arm = paper_plant()
+    kinova = up.Plant(up.load_robot(up.example_robot_urdf("kinova"), cylinders="fit"))
+    assert arm.kernel_switches == (None, None, None)
+    assert rexrov[1].kernel_switches == (True, True, True) == K.ALL_CODE
+    assert kinova.kernel_switches == (None, None, True)
+    rng = np.random.default_rng(12)
+    F, IC, uc = arm.kernel_constants()
+    data = arm.model.createData()
+    for _ in range(5):
+        x = arm.state(rng.uniform(-2.0, 2.0, 3), rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.0, 1.0, 3))
+        q, v = x[:3], x[3:6]
+        u, d = rng.uniform(-50.0, 50.0, 3), rng.uniform(-5.0, 5.0, 3)
+        Mu, nle = pin.crba(arm.model, data, q).copy(), pin.nonLinearEffects(arm.model, data, q, v).copy()
+        pruned, s1 = K.xdot(x, u, Mu, nle, d, F, IC, uc, None, arm.kernel_switches)
+        full, s2 = K.xdot(x, u, Mu, nle, d, F, IC, uc, None, K.ALL_CODE)
+        assert s1 == s2 == 0 and pruned.tobytes() == full.tobytes()
+    Q = np.ascontiguousarray(rng.uniform(-2.0, 2.0, (20, 3)))
+    p = np.array([0.1, 0.0, 0.0])
+    assert K.frame_positions(Q, F, IC, 2, p, None).tobytes() == K.frame_positions(Q, F, IC, 2, p).tobytes()
+    res = up.simulate(arm, up.PDController(), paper_reference(), duration=0.005)
+    assert res.status == "complete"
+    assert any(str(sig[-1]) == "none" for sig in K.rk4_stage.signatures)   # the run used the pruned stage

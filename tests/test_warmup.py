@@ -9,12 +9,14 @@ from uvms_pin.cli.warmup import compiled_kernels, warm_up
 from uvms_pin.config import paper_spec
 from uvms_pin.errors import ParameterError
 
-#: Kernels every paper run and every UVMS run call (plant, hydrodynamics, controllers, thrusters): the paper's
-#: controllers run through their compiled loop (``*_run_step``), the UVMS arm controllers through their laws.
-EXPECTED = ("uvms_pin.plant.kernels.rk4_stage",
+#: Kernels the paper's and the UVMS's runs call from Python (plant, hydrodynamics, controllers, thrusters): the
+#: paper's controllers run through their compiled loop (``*_run_step``), the UVMS's NN arms through
+#: ``uvms_run_step`` (``cascade_law`` inside both), its PD arm through ``pd_law``. A kernel that only a compiled
+#: caller calls is not listed once that caller comes from the cache, so none such is expected here.
+EXPECTED = ("uvms_pin.plant.kernels.rk4_stage", "uvms_pin.plant.kernels.rk4_stage_vehicle",
             "uvms_pin.plant.kernels.hydro_into", "uvms_pin.control.kernels.pd_law",
-            "uvms_pin.control.kernels.cascade_law", "uvms_pin.control.kernels.pd_run_step",
-            "uvms_pin.control.kernels.cascade_run_step",
+            "uvms_pin.control.kernels.pd_run_step", "uvms_pin.control.kernels.cascade_run_step",
+            "uvms_pin.control.kernels.uvms_run_step",
             "uvms_pin.control.vehicle_kernels.station_law", "uvms_pin.physics.thrusters.poly_thrusts")
 
 

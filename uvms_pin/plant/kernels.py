@@ -110,6 +110,26 @@ def pack_hulls(hulls) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros(0)
 
 
+#: The switches of a model that has everything (:func:`switches`): every branch compiled.
+ALL_CODE = (True, True, True)
+
+
+def switches(IC) -> tuple:
+    """``(hull, ff, manifold)``: the compile-time switches of a model's kernels, from its ``IC``.
+
+    Each is True where the model has hull bodies, free-flyer joints, a configuration that is not a vector
+    space (``nq != nv``), and None where it has not. The kernels take them as trailing arguments (True by
+    default) and numba leaves a branch on ``switch is not None`` out of the kernel it compiles for None:
+    a fixed arm's run compiles neither the hull's nor the free flyers' nor the manifold's code, and a run
+    only ever meets one set of switches. On a model with a part the switch is a run-time True, and the part
+    still runs only where the integers say so (the arithmetic is the same either way).
+    """
+    IC = np.asarray(IC)
+    n, nq, nv, nh = int(IC[0]), int(IC[4]), int(IC[6]), int(IC[7])
+    kinds = IC[_IC_HEADER:_IC_HEADER + n]     # the joint kinds
+    return (True if nh > 0 else None, True if bool(np.any(kinds == 3)) else None, True if nq != nv else None)
+
+
 def compiled_entry(kernel, *args):
     """``kernel``'s compiled function for the types of ``args`` (``Dispatcher.compile``, from numba's cache
     when it is there), to be called without the dispatcher's per-call type resolution (~25 ns per
@@ -242,7 +262,7 @@ def ws_size(IC) -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def kinematics_into(q, v, F, IC, S, o):
+def kinematics_into(q, v, F, IC, S, o, ff=True):
     """Forward kinematics of a tree of 1-DoF joints (and free flyers) with local twists, bias
     accelerations and Jacobians, into the workspace ``S`` at ``o`` (:func:`ws_offsets`):
 
@@ -250,7 +270,8 @@ def kinematics_into(q, v, F, IC, S, o):
     - ``J`` (n, 6, nv) LOCAL joint Jacobians (``v_k = J[k] @ v``; a free flyer's motion subspace is I6);
     - ``V`` (n, 6) LOCAL twists; ``Ab`` (n, 6) LOCAL spatial bias accelerations ``dJ[k]/dt @ v`` (q'' = 0).
 
-    An empty ``v`` (size 0): the placements ``oR``, ``op`` only (the same arithmetic).
+    An empty ``v`` (size 0): the placements ``oR``, ``op`` only (the same arithmetic). ``ff``: the
+    free flyers' switch of :func:`switches` (None: the model has none, and their code is not compiled).
     """
     n, nu, nv = IC[0], IC[5], IC[6]
     o_axis = 4
@@ -271,7 +292,7 @@ def kinematics_into(q, v, F, IC, S, o):
         iv = IC[o_iv + k]
         b = o_R0 + 9 * k
         bp = o_p0 + 3 * k
-        if kd == 3:
+        if ff is not None and kd == 3:
             Rq = quat_rows(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6])
             for i in range(3):
                 for j in range(3):
@@ -323,7 +344,7 @@ def kinematics_into(q, v, F, IC, S, o):
         # motion subspace S_k and joint velocity vJ = S_k v_k
         jk = oJ + 6 * k * nv
         vJ0 = vJ1 = vJ2 = vJ3 = vJ4 = vJ5 = 0.0
-        if kd == 3:
+        if ff is not None and kd == 3:
             for i in range(6):
                 S[jk + i * nv + iv + i] = 1.0
             vJ0, vJ1, vJ2 = v[iv], v[iv + 1], v[iv + 2]
@@ -362,14 +383,15 @@ def _body_joints(IC):
 
 
 @njit(cache=True, error_model="numpy")
-def strip_points_world(q, F, IC):
-    """World positions (nb, N + 1, 3) of every strip midpoint and (last row) every body centre."""
+def strip_points_world(q, F, IC, ff=True):
+    """World positions (nb, N + 1, 3) of every strip midpoint and (last row) every body centre (``ff``: as
+    :func:`kinematics_into`)."""
     n, nb, N = IC[0], IC[1], IC[2]
     o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(n, nb)
     o = IC.shape[0] - IC.shape[0]   # 0 as a run-time value: one compiled copy of the callees
     offs = ws_offsets(IC, o)
     S = np.empty(offs[6])
-    kinematics_into(q, q[:0], F, IC, S, o)
+    kinematics_into(q, q[:0], F, IC, S, o, ff)
     bj = _body_joints(IC)
     out = np.empty((nb, N + 1, 3))
     for b in range(nb):
@@ -498,20 +520,20 @@ def _put_wrench(S, w, f0, f1, f2, r0, r1, r2):
 
 
 @njit(cache=True, error_model="numpy")
-def hydro_into(q, v, F, IC, uc, S, o):
+def hydro_into(q, v, F, IC, uc, S, o, hull=True, ff=True):
     """The hydrodynamic sums into the workspace ``S`` at ``o`` (:func:`ws_offsets`): ``M_A (nv, nv), h_A,
     tau_D, G_B, tau_FK`` (nv each) and the strip bodies' drag wrenches (nb, 6), after the kinematics.
 
     docs/model.md §2.1: in a current, the added-mass bias acceleration is
     ``a + [w x u_c,i - R^T du_c/dt ; 0]`` (the current's body-frame components
     turn with the link) and the Froude-Krylov force ``rho V R^T du_c/dt`` acts
-    at the centre; both vanish in still water.
+    at the centre; both vanish in still water. ``hull``, ``ff``: the switches of :func:`switches`.
     """
     nj, nb, N, flags, nu, n, nh = IC[0], IC[1], IC[2], IC[3], IC[5], IC[6], IC[7]
     o_axis, o_R0, o_p0, o_c, o_e, o_prm, o_A, o_mot = _layout(nj, nb)
     o_bj = _ic_offsets(nj, nu)[5]
     oR, op, oJ, oV, oA, oT, oMA, ohA, otD, oGB, oFK, owD, oAJ, ovec = ws_offsets(IC, o)[:14]
-    kinematics_into(q, v, F, IC, S, o)
+    kinematics_into(q, v, F, IC, S, o, ff)
     for i in range(oMA, oAJ):
         S[i] = 0.0
     vr, ab, h, m, w = ovec, ovec + 6, ovec + 12, ovec + 18, ovec + 24
@@ -605,7 +627,7 @@ def hydro_into(q, v, F, IC, uc, S, o):
             for i in range(6):
                 S[owD + 6 * b + i] = S[w + i]
             _add_JT_w(S, oJ, n, k, w, otD, nc, eye)
-    if nh > 0:
+    if hull is not None and nh > 0:
         _hull_into(S, o, F, IC, uc, flags, o_mot + 6 * nu)
     for r in range(n):
         for c in range(r):
@@ -614,14 +636,15 @@ def hydro_into(q, v, F, IC, uc, S, o):
             S[oMA + c * n + r] = mm
 
 
-def hydro_terms(q, v, F, IC, uc, S=None):
+def hydro_terms(q, v, F, IC, uc, S=None, sw=ALL_CODE):
     """``M_A (nv, nv), h_A (nv,), tau_D (nv,), G_B (nv,)``, drag wrenches (nb, 6), ``tau_FK (nv,)``:
-    :func:`hydro_into` in the workspace ``S`` (a new one if None), the results copied out."""
+    :func:`hydro_into` in the workspace ``S`` (a new one if None), the results copied out (``sw``: the
+    model's :func:`switches`)."""
     IC = np.asarray(IC)
     n, nb = int(IC[6]), int(IC[1])
     offs = ws_offsets(IC, 0)
     S = np.empty(offs[-1]) if S is None else S
-    hydro_into(q, v, F, IC, uc, S, 0)
+    hydro_into(q, v, F, IC, uc, S, 0, sw[0], sw[1])
     oMA, ohA, otD, oGB, oFK, owD, oAJ = offs[6:13]
     return (S[oMA:ohA].reshape(n, n).copy(), S[ohA:otD].copy(), S[otD:oGB].copy(), S[oGB:oFK].copy(),
             S[owD:oAJ].reshape(nb, 6).copy(), S[oFK:owD].copy())
@@ -728,9 +751,9 @@ def _fill_nan(out, oo, m):
 
 
 @njit(cache=True, error_model="numpy")
-def xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, o, out, oo):
+def xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, o, out, oo, hull=True, ff=True):
     """:func:`xdot` with the workspace ``S`` at ``o`` and the derivative written into ``out[oo:]``;
-    returns the status."""
+    returns the status (``hull``, ``ff``: the switches of :func:`switches`)."""
     nb, flags, nq, nu, n, nh = IC[1], IC[3], IC[4], IC[5], IC[6], IC[7]
     nj = IC[0]
     motors = (flags & FLAG_MOTORS) != 0
@@ -768,7 +791,7 @@ def xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, o, out, oo):
             umax = F[o_mot + 4 * nu + i]
             S[orhs + j] += min(max(u[i], -umax), umax)
     if nb + nh > 0 and (flags & (FLAG_BUOYANCY | FLAG_ADDED_MASS | FLAG_DRAG)) != 0:
-        hydro_into(x[:nq], x[nq:nq + n], F, IC, uc, S, o)
+        hydro_into(x[:nq], x[nq:nq + n], F, IC, uc, S, o, hull, ff)
         for i in range(n):
             S[orhs + i] += S[oGB + i] + S[otD + i] - S[ohA + i] + S[oFK + i]
             for j in range(n):
@@ -789,18 +812,19 @@ def xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, o, out, oo):
     return STATUS_OK
 
 
-def xdot(x, u, Mu, nle, delta, F, IC, uc, S=None):
+def xdot(x, u, Mu, nle, delta, F, IC, uc, S=None, sw=ALL_CODE):
     """Tangent state derivative ``(v, v_dot, z_dot)`` of the plant (docs/model.md §2) and a status code.
 
     ``x = (q (nq), v (nv), z)``; ``Mu`` is CRBA's output (upper triangle is
     read), ``nle = C v + G``. With the motor flag, ``z`` holds the motor
     currents and ``u`` the voltages; without it, ``z`` is empty and ``u`` is the
     joint torque (clipped to ``u_max``). Actuator ``i`` drives velocity ``act_v[i]``.
-    ``S``: the workspace (:func:`ws_size` floats; a new one if None). The derivative is a new array.
+    ``S``: the workspace (:func:`ws_size` floats; a new one if None); ``sw``: the model's :func:`switches`.
+    The derivative is a new array.
     """
     S = np.empty(ws_size(IC)) if S is None else S
     out = np.empty(x.shape[0] - IC[4] + IC[6])
-    return out, xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, 0, out, 0)
+    return out, xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, 0, out, 0, sw[0], sw[1])
 
 
 @njit(cache=True, error_model="numpy")
@@ -844,11 +868,12 @@ def xdot_vehicle(x, u, s, Mu, nle, delta, F, IC, uc, Bv, tau, i_z, S=None):
 
 
 @njit(cache=True, error_model="numpy")
-def frame_positions(Q, F, IC, joint, p_frame):
+def frame_positions(Q, F, IC, joint, p_frame, ff=True):
     """World positions (N, 3) of a point fixed in a joint frame, for N configurations ``Q`` (N, nq), C-contiguous.
 
     ``joint`` is the 0-based carrying joint, ``p_frame`` (3,) the point in its frame
-    (the end-effector frame's origin); one compiled loop instead of N Pinocchio calls.
+    (the end-effector frame's origin); one compiled loop instead of N Pinocchio calls. ``ff``: as
+    :func:`kinematics_into`.
     """
     N = Q.shape[0]
     o = IC.shape[0] - IC.shape[0]   # 0 as a run-time value: one compiled copy of the callees
@@ -860,7 +885,7 @@ def frame_positions(Q, F, IC, joint, p_frame):
     cj = offs[0] + 9 * joint
     pj = offs[1] + 3 * joint
     for s in range(N):
-        kinematics_into(Q[s], Q[s][:0], F, IC, S, o)
+        kinematics_into(Q[s], Q[s][:0], F, IC, S, o, ff)
         for i in range(3):
             out[s, i] = S[pj + i] + (S[cj + 3 * i] * p_frame[0] + S[cj + 3 * i + 1] * p_frame[1]
                                      + S[cj + 3 * i + 2] * p_frame[2])
@@ -874,27 +899,32 @@ def frame_positions(Q, F, IC, joint, p_frame):
 # on the half-step grid and the held one ``H`` (steps + 1, nv) (0 rows: none), a vehicle's ``B`` (6, k) and
 # thrust time constants, the kernels' workspace (:func:`ws_offsets`) and the run's stored states ``X``
 # (steps + 1, nx). ``IC2`` is the plant's ``IC``, then the free flyers' velocity indices, then
-# :data:`RUN_HEADER` integers that locate the parts (in the order of :func:`run_header`).
+# :data:`RUN_HEADER` integers that locate the parts: ``IC2[h + HDR_...]`` with ``h = IC2.shape[0] - RUN_HEADER``.
 
 #: Status of a step whose new state left its bounds: ``STATUS_OUT_OF_BOUNDS + i`` for entry i.
 STATUS_OUT_OF_BOUNDS = 1000
 #: Integers at the end of ``IC2``.
 RUN_HEADER = 22
+#: Their order: the state's and the tangent state's sizes, the offset and size of ``F``, the offset and
+#: shape (3) of ``uc``, the offsets and row counts of ``D``, ``H``, the offset of ``Bv`` and its columns, the
+#: offset and size of ``tau``, the vehicle's first state, the offset and rows of ``X``, the size of the
+#: plant's ``IC``, the number of free flyers, the workspace's offset.
+(HDR_NX, HDR_NDX, HDR_OF, HDR_NF, HDR_OUC, HDR_UC0, HDR_UC1, HDR_UC2, HDR_OD, HDR_ND, HDR_OH, HDR_NH, HDR_OB,
+ HDR_KB, HDR_OT, HDR_NT, HDR_IZV, HDR_OX, HDR_NROWS, HDR_NIC, HDR_NLIE, HDR_OWS) = range(RUN_HEADER)
 
 
 @njit(cache=True, error_model="numpy")
-def run_header(IC2):
-    """The integers that locate a run's parts in ``W``: ``(nx, ndx, oF, nF, o_uc, uc's shape (3), oD, nD, oH,
-    nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie, o_ws)``."""
-    h = IC2.shape[0] - RUN_HEADER
-    return (IC2[h], IC2[h + 1], IC2[h + 2], IC2[h + 3], IC2[h + 4], IC2[h + 5], IC2[h + 6], IC2[h + 7],
-            IC2[h + 8], IC2[h + 9], IC2[h + 10], IC2[h + 11], IC2[h + 12], IC2[h + 13], IC2[h + 14],
-            IC2[h + 15], IC2[h + 16], IC2[h + 17], IC2[h + 18], IC2[h + 19], IC2[h + 20], IC2[h + 21])
+def _current_view(W, IC2, h):
+    """The run's (steady) current buffer ``uc``: a view of ``W`` (``h``: where the header starts in ``IC2``)."""
+    o, u0, u1, u2 = IC2[h + HDR_OUC], IC2[h + HDR_UC0], IC2[h + HDR_UC1], IC2[h + HDR_UC2]
+    return W[o:o + u0 * u1 * u2].reshape((u0, u1, u2))
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_delta(W, od, n, oD, nD, oH, nH, row, k):
-    """``Delta`` of a stage into ``W[od:od+n]``: the sampled table's row ``row`` plus the held row ``k``."""
+def _stage_delta(W, od, n, IC2, h, row, k):
+    """``Delta`` of a stage into ``W[od:od+n]``: the sampled table's row ``row`` plus the held row ``k``
+    (``h``: where the header starts in ``IC2``)."""
+    oD, nD, oH, nH = IC2[h + HDR_OD], IC2[h + HDR_ND], IC2[h + HDR_OH], IC2[h + HDR_NH]
     if nD > 0 and nH > 0:
         for i in range(n):
             W[od + i] = W[oD + row * n + i] + W[oH + k * n + i]
@@ -923,19 +953,20 @@ def _accept(W, nx, ob, oX, row):
 
 
 @njit(cache=True, error_model="numpy")
-def euler_stage(k, dt, u, Mu, nle, IC2, W):
+def euler_stage(k, dt, u, Mu, nle, IC2, W, hull=True, ff=True):
     """The semi-implicit Euler step ``k`` (the arithmetic of
-    :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``."""
+    :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``
+    (``hull``, ``ff``: the switches of :func:`switches`)."""
     W, IC2, u, Mu, nle = unowned(W), unowned(IC2), unowned(u), unowned(Mu), unowned(nle)
-    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
-     o_ws) = run_header(IC2)
-    n = IC2[6]
+    h = IC2.shape[0] - RUN_HEADER
+    nx, ndx, oF, nF, o_ws = IC2[h + HDR_NX], IC2[h + HDR_NDX], IC2[h + HDR_OF], IC2[h + HDR_NF], IC2[h + HDR_OWS]
+    oX, n = IC2[h + HDR_OX], IC2[6]
     o_k = 2 * nx
     o_b = o_k + 4 * ndx
     o_d = o_b + nx
-    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k, k)
-    uc = W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
-    status = xdot_into(W[0:nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, uc, W, o_ws, W, o_k)
+    _stage_delta(W, o_d, n, IC2, h, 2 * k, k)
+    status = xdot_into(W[0:nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, _current_view(W, IC2, h), W, o_ws,
+                       W, o_k, hull, ff)
     if status:
         return status
     for i in range(nx):
@@ -948,11 +979,12 @@ def euler_stage(k, dt, u, Mu, nle, IC2, W):
 
 # ----------------------------------------------------------------------------- steps on the manifold
 @njit(cache=True, error_model="numpy")
-def integrate_config(q, dq, IC, out):
+def integrate_config(q, dq, IC, out, ff=True):
     """``q (+) dq`` (nq,) joint by joint, as ``pinocchio.integrate``: revolute and prismatic joints add,
     a continuous joint turns its ``(cos, sin)`` pair by ``dq``, a free flyer composes its placement with
     ``exp6(dq)`` (body twist ``[linear; angular]``); unit complex numbers and quaternions are renormalized
-    to first order, ``z (3 - |z|^2) / 2``, as Pinocchio does. The tests compare with ``pinocchio.integrate``."""
+    to first order, ``z (3 - |z|^2) / 2``, as Pinocchio does. The tests compare with ``pinocchio.integrate``.
+    ``ff``: as :func:`kinematics_into`."""
     n, nu = IC[0], IC[5]
     o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
     for j in range(n):
@@ -967,7 +999,7 @@ def integrate_config(q, dq, IC, out):
             c, s = co * ca - so * sa, so * ca + co * sa
             f = 0.5 * (3.0 - (c * c + s * s))
             out[iq], out[iq + 1] = c * f, s * f
-        else:
+        elif ff is not None:
             _ff_integrate(q, dq, iq, iv, out)
 
 
@@ -1033,10 +1065,10 @@ def dexp_inv_into(k, inc, i):
 
 
 @njit(cache=True, error_model="numpy")
-def _step_state(x0, inc, IC, xs):
+def _step_state(x0, inc, IC, xs, ff):
     """``xs = x0 (+) inc``: the configuration on its manifold, velocities and actuator states added."""
     nq, nv = IC[4], IC[6]
-    integrate_config(x0[:nq], inc[:nv], IC, xs)
+    integrate_config(x0[:nq], inc[:nv], IC, xs, ff)
     for i in range(nq, x0.shape[0]):
         xs[i] = x0[i] + inc[i - nq + nv]
 
@@ -1045,16 +1077,16 @@ def _step_state(x0, inc, IC, xs):
 def _stage_inputs(s, k, IC2, W):
     """Stage ``s`` of step ``k``: its ``Delta`` written into the buffer; ``(nx, ndx, nv, offset of Delta,
     offset of the workspace, F, uc)``."""
-    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
-     o_ws) = run_header(IC2)
+    h = IC2.shape[0] - RUN_HEADER
+    nx, ndx, oF, nF, o_ws = IC2[h + HDR_NX], IC2[h + HDR_NDX], IC2[h + HDR_OF], IC2[h + HDR_NF], IC2[h + HDR_OWS]
     n = IC2[6]
     o_d = 2 * nx + 4 * ndx + nx
-    _stage_delta(W, o_d, n, oD, nD, oH, nH, 2 * k + (s + 1) // 2, k)
-    return nx, ndx, n, o_d, o_ws, W[oF:oF + nF], W[o_uc:o_uc + u0 * u1 * u2].reshape((u0, u1, u2))
+    _stage_delta(W, o_d, n, IC2, h, 2 * k + (s + 1) // 2, k)
+    return nx, ndx, n, o_d, o_ws, W[oF:oF + nF], _current_view(W, IC2, h)
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
+def rk4_stage(s, k, dt, u, Mu, nle, IC2, W, hull=True, ff=True, manifold=True):
     """Stage ``s`` (0..3) of the RK4 step ``k``: the derivative ``k_s`` at the stage state, then the next
     stage state ``x (+) c dt k_s`` for the caller's Pinocchio calls; after stage 3 the new state
     ``x (+) dt/6 (k1 + 2 (k2 + k3) + k4)`` replaces ``x`` and is stored as row ``k + 1`` of ``X``.
@@ -1063,14 +1095,15 @@ def rk4_stage(s, k, dt, u, Mu, nle, IC2, W):
     :func:`integrate_config`: on revolute and prismatic joints plain addition, so the step is
     ``rk4_step``'s bit for bit; RKMK4 on the free flyers (their stage twists corrected by ``dexp^-1`` of
     the stage increment, docs/model.md §8). Returns a status (0: ok; the codes of :func:`xdot`;
-    :data:`STATUS_OUT_OF_BOUNDS` + entry).
+    :data:`STATUS_OUT_OF_BOUNDS` + entry). ``hull``, ``ff``, ``manifold``: the model's :func:`switches`.
     """
     W, IC2, u, Mu, nle = unowned(W), unowned(IC2), unowned(u), unowned(Mu), unowned(nle)
     nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
-    status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], F, IC2, uc, W, o_ws, W, 2 * nx + s * ndx)
+    status = xdot_into(W[nx:2 * nx], u, Mu, nle, W[o_d:o_d + n], F, IC2, uc, W, o_ws, W, 2 * nx + s * ndx,
+                       hull, ff)
     if status:
         return status
-    return _rk4_advance(s, k, dt, IC2, W)
+    return _rk4_advance(s, k, dt, IC2, W, ff, manifold)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1081,27 +1114,29 @@ def rk4_stage_vehicle(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     W, IC2, u, Mu, nle = unowned(W), unowned(IC2), unowned(u), unowned(Mu), unowned(nle)
     veh_in = unowned(veh_in)
     nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(s, k, IC2, W)
-    oB, kB, oT, nT, i_zv = run_header(IC2)[12:17]
+    h = IC2.shape[0] - RUN_HEADER
+    oB, kB, oT, nT, i_zv = IC2[h + HDR_OB], IC2[h + HDR_KB], IC2[h + HDR_OT], IC2[h + HDR_NT], IC2[h + HDR_IZV]
     status = xdot_vehicle_into(W[nx:2 * nx], u, veh_in, Mu, nle, W[o_d:o_d + n], F, IC2, uc,
                                W[oB:oB + 6 * kB].reshape((6, kB)), W[oT:oT + nT], i_zv, W, o_ws, W,
                                2 * nx + s * ndx)
     if status:
         return status
-    return _rk4_advance(s, k, dt, IC2, W)
+    return _rk4_advance(s, k, dt, IC2, W, True, True)
 
 
 @njit(cache=True, error_model="numpy")
-def _rk4_advance(s, k, dt, IC2, W):
+def _rk4_advance(s, k, dt, IC2, W, ff, manifold):
     """After stage ``s``'s derivative ``k_s``: ``dexp^-1`` on the free flyers' twists, the increment, the
     next stage state; after stage 3 the new state (if within its bounds)."""
-    (nx, ndx, oF, nF, o_uc, u0, u1, u2, oD, nD, oH, nH, oB, kB, oT, nT, i_zv, oX, nX, nIC, nlie,
-     o_ws) = run_header(IC2)
+    h = IC2.shape[0] - RUN_HEADER
+    nx, ndx, oX = IC2[h + HDR_NX], IC2[h + HDR_NDX], IC2[h + HDR_OX]
+    nIC, nlie = IC2[h + HDR_NIC], IC2[h + HDR_NLIE]
     n = IC2[6]
     o_k = 2 * nx
     o_b = o_k + 4 * ndx
     o_inc = o_b + nx + n
     o = o_k + s * ndx
-    if s > 0 and nlie > 0:
+    if ff is not None and s > 0 and nlie > 0:
         ks = W[o:o + ndx]
         inc = W[o_inc:o_inc + ndx]
         for j in range(nlie):
@@ -1114,11 +1149,11 @@ def _rk4_advance(s, k, dt, IC2, W):
         c = dt / 6.0
         for i in range(ndx):
             W[o_inc + i] = c * (W[o_k + i] + 2.0 * (W[o_k + ndx + i] + W[o_k + 2 * ndx + i]) + W[o_k + 3 * ndx + i])
-    if IC2[4] == n:               # revolute and prismatic joints: (+) is addition
+    if manifold is None or IC2[4] == n:     # revolute and prismatic joints: (+) is addition
         for i in range(nx):
             W[nx + i] = W[i] + W[o_inc + i]
     else:
-        _step_state(W[0:nx], W[o_inc:o_inc + ndx], IC2, W[nx:2 * nx])
+        _step_state(W[0:nx], W[o_inc:o_inc + ndx], IC2, W[nx:2 * nx], ff)
     if s < 3:
         return STATUS_OK
     return _accept(W, nx, o_b, oX, k + 1)

@@ -276,6 +276,7 @@ class Plant:
         s(self, "_IC", K.pack_ints(*ints, flags | motor_flag, *joints, **extra))
         s(self, "_IC_direct", K.pack_ints(*ints, flags, *joints, **extra))
         s(self, "_ws_n", K.ws_size(self._IC))
+        s(self, "_sw", K.switches(self._IC))
         uc = np.zeros((max(nb + len(robot.hulls), 1), hm.strips + 2, 3))
         if mode == "uniform_steady":
             uc[0, 0] = cur.at(0.0)
@@ -353,6 +354,12 @@ class Plant:
         compiled kernels read (layout in :mod:`uvms_pin.plant.kernels`; read-only)."""
         return self._F, self._IC, self._uc
 
+    @property
+    def kernel_switches(self) -> tuple:
+        """``(hull, ff, manifold)``: the compile-time switches of this plant's kernels
+        (:func:`uvms_pin.plant.kernels.switches`; None: that code is not compiled)."""
+        return self._sw
+
     def _current_buffer(self, q, t):
         mode = self._current_mode
         cur = self.hydro_params.current
@@ -362,7 +369,7 @@ class Plant:
             uc[0, 1] = cur.acceleration_at(t)
             return uc
         if mode == "field":
-            pts = K.strip_points_world(np.ascontiguousarray(q), self._F, self._IC)
+            pts = K.strip_points_world(np.ascontiguousarray(q), self._F, self._IC, self._sw[1])
             nb, m = pts.shape[0], pts.shape[1]
             uc = np.zeros((nb + len(self._hull_joints), m + 1, 3))
             if nb:
@@ -370,7 +377,7 @@ class Plant:
                 uc[:nb, m] = cur.acceleration(pts[:, m - 1], t)          # at the body centres
             q2 = np.ascontiguousarray(np.atleast_2d(q))
             for h, j in enumerate(self._hull_joints):                     # at the hull frames' origins
-                p = K.frame_positions(q2, self._F, self._IC, int(j), np.zeros(3))
+                p = K.frame_positions(q2, self._F, self._IC, int(j), np.zeros(3), self._sw[1])
                 uc[nb + h, 0] = cur.velocity(p, t)[0]
                 uc[nb + h, 1] = cur.acceleration(p, t)[0]
             return uc
@@ -512,7 +519,7 @@ class Plant:
             out, status = K.xdot_vehicle(x, u[:self._n_arm_u], veh.kernel_input(u[self._n_arm_u:]), Mu, nle, d,
                                          self._F, self._IC, uc, Bv, tau_v, nq + nv + self._n_arm_z, data.workspace)
         else:
-            out, status = K.xdot(x, u, Mu, nle, d, self._F, self._IC, uc, data.workspace)
+            out, status = K.xdot(x, u, Mu, nle, d, self._F, self._IC, uc, data.workspace, self._sw)
         if status:
             raise StateError(f"t = {t:.6g} s: {K.STATUS_TEXT[status]}; x = {x}, u = {u}")
         return out
@@ -533,7 +540,7 @@ class Plant:
         x = np.concatenate([q, v])
         # the torque enters as a negative disturbance on every velocity (the actuators' inputs are zero)
         out, status = K.xdot(x, np.zeros(self._n_arm_u), Mu, nle, d - tau, self._F_direct, self._IC_direct,
-                             self._current_buffer(q, t), self._thread_data().workspace)
+                             self._current_buffer(q, t), self._thread_data().workspace, self._sw)
         if status:
             raise StateError(f"{K.STATUS_TEXT[status]}; q = {q}, v = {v}, tau = {tau}")
         return out[self.n:2 * self.n]
@@ -550,7 +557,7 @@ class Plant:
         j = int(fr.parentJoint) - 1
         if j < 0:
             return np.broadcast_to(np.asarray(fr.placement.translation), (Q.shape[0], 3)).copy()
-        return K.frame_positions(Q, self._F, self._IC, j, np.asarray(fr.placement.translation, float))
+        return K.frame_positions(Q, self._F, self._IC, j, np.asarray(fr.placement.translation, float), self._sw[1])
 
     def hydro_terms(self, q, v, t: float = 0.0) -> HydroTerms:
         """``HydroTerms(M_A, h_A, tau_D, G_B)`` at (q, v, t) from the compiled kernel."""
@@ -561,7 +568,7 @@ class Plant:
             z = np.zeros(n)
             return HydroTerms(np.zeros((n, n)), z, z.copy(), z.copy(), z.copy())
         MA, hA, tD, GB, _, tFK = K.hydro_terms(q, v, self._F, self._IC, self._current_buffer(q, t),
-                                               self._thread_data().workspace)
+                                               self._thread_data().workspace, self._sw)
         return HydroTerms(MA, hA, tD, GB, tFK)
 
     def drag_wrenches(self, q, v, t: float = 0.0) -> np.ndarray:
@@ -570,7 +577,8 @@ class Plant:
         v = np.ascontiguousarray(self.robot.check_v(v))
         if not self.hydro.nb:
             return np.zeros((0, 6))
-        return K.hydro_terms(q, v, self._F, self._IC, self._current_buffer(q, t), self._thread_data().workspace)[4]
+        return K.hydro_terms(q, v, self._F, self._IC, self._current_buffer(q, t), self._thread_data().workspace,
+                             self._sw)[4]
 
     def mass_matrix(self, q) -> np.ndarray:
         """``M(q) + M_A(q)`` (nv, nv): the total inertia the solver factorizes."""

@@ -70,7 +70,8 @@ def _stage_entry(kernel, args, nu, *extra):
     """A stage kernel's compiled function for the argument types of every call of this run
     (:func:`~uvms_pin.plant.kernels.compiled_entry`): the stage and step numbers (int), dt (float), the
     input (float vector), Pinocchio's ``crba`` and ``nonLinearEffects`` outputs (their types are those of
-    this model's every call), the run's integers and buffer, and ``extra``."""
+    this model's every call), the run's integers and buffer, and ``extra`` (e.g. the plant's kernel switches:
+    the kernel is compiled without the code they switch off)."""
     m, d, qs, vs, IC2, W = args
     return K.compiled_entry(kernel, 0, 0, 0.0, np.zeros(nu), pin.crba(m, d, qs), pin.nonLinearEffects(m, d, qs, vs),
                             IC2, W, *extra)
@@ -81,15 +82,16 @@ def _rk4_stages(stepper, k: int, dt: float, u: np.ndarray) -> int:
     status (the state is then left as it was). The four stages are written out: one Python loop less a step."""
     crba, nle, stage = pin.crba, pin.nonLinearEffects, stepper._stage
     m, d, qs, vs, IC2, W = stepper._args
-    return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-            or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-            or stage(2, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W)
-            or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W))
+    h, f, g = stepper._sw
+    return (stage(0, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, h, f, g)
+            or stage(1, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, h, f, g)
+            or stage(2, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, h, f, g)
+            or stage(3, k, dt, u, crba(m, d, qs), nle(m, d, qs, vs), IC2, W, h, f, g))
 
 
 class _RunBuffer:
     """The buffer ``W`` of one run and the integer constants ``IC2`` that locate its parts
-    (the layout is that of :func:`uvms_pin.plant.kernels.run_header`)."""
+    (its header: the ``HDR_*`` indices of :mod:`uvms_pin.plant.kernels`)."""
 
     def __init__(self, plant, x0, steps, bounds, table, held, vehicle=None):
         layout = plant.layout
@@ -160,14 +162,18 @@ class CompiledStepper:
         self._qs, self._vs = self.xs[:nq], self.xs[nq:nq + nv]
         self._q, self._v = self.x[:nq], self.x[nq:nq + nv]
         self._args = (self._model, self._pd, self._qs, self._vs, self._IC2, self.W)
-        self._stage = _stage_entry(K.rk4_stage, self._args, plant.layout.nu)
+        self._sw = plant.kernel_switches
+        self._euler_sw = self._sw[:2]
+        if integrator == "rk4":
+            self._stage = _stage_entry(K.rk4_stage, self._args, plant.layout.nu, *self._sw)
         self.step = self._rk4 if integrator == "rk4" else self._euler
 
     _rk4 = _rk4_stages
 
     def _euler(self, k: int, dt: float, u: np.ndarray) -> int:
         m, d, q, v = self._model, self._pd, self._q, self._v
-        return K.euler_stage(k, dt, u, pin.crba(m, d, q), pin.nonLinearEffects(m, d, q, v), self._IC2, self.W)
+        return K.euler_stage(k, dt, u, pin.crba(m, d, q), pin.nonLinearEffects(m, d, q, v), self._IC2, self.W,
+                             *self._euler_sw)
 
 
 class ManifoldStepper:
@@ -194,8 +200,9 @@ class ManifoldStepper:
         self._veh = veh
         self._n_u = layout.nu - (0 if veh is None else veh.nu)
         self._args = (self._model, self._pd, self._qs, self._vs, self._IC2, self.W)
+        self._sw = plant.kernel_switches
         if veh is None:
-            self._stage = _stage_entry(K.rk4_stage, self._args, self._n_u)
+            self._stage = _stage_entry(K.rk4_stage, self._args, self._n_u, *self._sw)
             self.step = self._step
         else:
             self._thrusts = _thrust_writer(veh)
