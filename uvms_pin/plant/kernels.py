@@ -750,7 +750,7 @@ def _fill_nan(out, oo, m):
         out[oo + i] = np.nan
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def xdot_into(x, u, Mu, nle, delta, F, IC, uc, S, o, out, oo, hull=True, ff=True):
     """:func:`xdot` with the workspace ``S`` at ``o`` and the derivative written into ``out[oo:]``;
     returns the status (``hull``, ``ff``: the switches of :func:`switches`)."""
@@ -913,14 +913,14 @@ RUN_HEADER = 22
  HDR_KB, HDR_OT, HDR_NT, HDR_IZV, HDR_OX, HDR_NROWS, HDR_NIC, HDR_NLIE, HDR_OWS) = range(RUN_HEADER)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _current_view(W, IC2, h):
     """The run's (steady) current buffer ``uc``: a view of ``W`` (``h``: where the header starts in ``IC2``)."""
     o, u0, u1, u2 = IC2[h + HDR_OUC], IC2[h + HDR_UC0], IC2[h + HDR_UC1], IC2[h + HDR_UC2]
     return W[o:o + u0 * u1 * u2].reshape((u0, u1, u2))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _stage_delta(W, od, n, IC2, h, row, k):
     """``Delta`` of a stage into ``W[od:od+n]``: the sampled table's row ``row`` plus the held row ``k``
     (``h``: where the header starts in ``IC2``)."""
@@ -939,7 +939,7 @@ def _stage_delta(W, od, n, IC2, h, row, k):
             W[od + i] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _accept(W, nx, ob, oX, row):
     """Take the candidate state ``W[nx:2nx]`` as the new state ``W[:nx]`` (and row ``row`` of X) if it is
     within its bounds."""
@@ -1073,7 +1073,7 @@ def _step_state(x0, inc, IC, xs, ff):
         xs[i] = x0[i] + inc[i - nq + nv]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _stage_inputs(s, k, IC2, W):
     """Stage ``s`` of step ``k``: its ``Delta`` written into the buffer; ``(nx, ndx, nv, offset of Delta,
     offset of the workspace, F, uc)``."""
@@ -1124,7 +1124,7 @@ def rk4_stage_vehicle(s, k, dt, u, Mu, nle, IC2, W, veh_in):
     return _rk4_advance(s, k, dt, IC2, W, True, True)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rk4_advance(s, k, dt, IC2, W, ff, manifold):
     """After stage ``s``'s derivative ``k_s``: ``dexp^-1`` on the free flyers' twists, the increment, the
     next stage state; after stage 3 the new state (if within its bounds)."""
