@@ -11,7 +11,8 @@ the profile itself (``describe()``), units included.
 Writes a run folder, as ``uvms-pin compare`` does (uvms_pin.report.RunFolder): one .npz
 and one .csv per controller, metrics.json, table.txt, run.json; then the paper-style
 figures (Fig. 2-8) and comparison.html (a self-contained Meshcat animation, when meshcat
-is installed).
+is installed). On an empty numba cache (the first run after installing) the controllers' kernels
+compile in a second process while the plant's compile here (uvms_pin.ahead).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from pathlib import Path
 
 import uvms_pin as up
 from uvms_pin.cli import ProgressBar
+from uvms_pin.ahead import compile_ahead
+from uvms_pin.config import paper_spec
 from uvms_pin.paper import ablation_controllers, paper_controllers, paper_plant, paper_reference
 from uvms_pin import report
 from uvms_pin.report import RunFolder
@@ -115,7 +118,9 @@ def main(argv=None) -> int:
     except up.ParameterError as exc:
         ap.error(str(exc))                                    # exit status 2
 
-    plant = paper_plant()
+    with compile_ahead(paper_spec()) as ahead:   # an empty numba cache: the controllers compile in a second process
+        plant = paper_plant()
+        ahead.compile_plant(plant)                 # and the plant here, meanwhile
     reference = paper_reference(plant.arm.copy())
     names = plant.robot.v_names
     disturbance = report.disturbance_text(plant.disturbance, names)     # "200 N·m on joint1 during [1.7, 1.8) s"

@@ -20,8 +20,10 @@ identical metrics.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import replace
 
+from .ahead import compile_ahead
 from .control import CascadeGains, NFTSMSurface
 from .config import (ControllerSpec, RunSpec, Scenario, build, build_controllers, build_plant, build_reference,
                      paper_spec)
@@ -119,7 +121,13 @@ def run_paper(*, dt: float = 1e-3, control_period: float | None = None, integrat
     sim = {k: kwargs.pop(k) for k in ("duration", "initial_offset", "bounds") if k in kwargs}
     spec = replace(spec, simulation=replace(spec.simulation, dt=dt, control_period=control_period,
                                             integrator=integrator, **sim))
-    built = build(spec, controllers=controllers)
+    if isinstance(controllers, Mapping):       # the caller's own objects: nothing to compile ahead
+        built = build(spec, controllers=controllers)
+    else:
+        controllers = None if controllers is None else list(controllers)
+        with compile_ahead(spec if controllers is None else spec.select(controllers)) as ahead:
+            built = build(spec, controllers=controllers)         # empty numba cache: the controllers compile
+            ahead.compile_plant(built.plant if plant is None else plant)    # in a 2nd process, the plant here
     reference = built.reference if plant is None else build_reference(spec, robot=plant.arm.copy())
     return compare(built.plant if plant is None else plant, built.controllers, reference, progress=progress,
                    **built.simulate_kwargs, **kwargs)

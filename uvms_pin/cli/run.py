@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..ahead import compile_ahead
 from ..config import build, iter_run, spec_toml
 from ..config.uvms import vehicle_figures
 from ..report import RunFolder, default_run_folder, disturbance_text
@@ -76,7 +77,9 @@ def execute(args, spec) -> int:
     if args.dry_run:
         echo(text)
         return EXIT_OK
-    built = build(spec)                                 # every ParameterError surfaces here, before any file
+    with compile_ahead(spec) as ahead:                  # empty numba cache: the controllers compile in a 2nd process
+        built = build(spec)                             # every ParameterError surfaces here, before any file
+        ahead.compile_plant(built.plant)                # and the plant's stepper here, meanwhile
     layout = built.plant.layout
     check_memory(spec.duration, spec.simulation.dt, nq=layout.nq, nv=layout.nv, nz=layout.nz, nu=layout.nu,
                  runs=len(spec.labels), what=f"the scenario {spec.name!r} ({', '.join(spec.labels)})")

@@ -1,0 +1,91 @@
+"""Compile ahead (uvms_pin.ahead): a second process fills numba's cache with a scenario's controller kernels."""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import sys
+import textwrap
+import types
+from pathlib import Path
+
+import pytest
+
+import uvms_pin.ahead as ahead
+from uvms_pin.ahead import compile_ahead, kernels_cached
+from uvms_pin.config import paper_spec
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _python(code: str, cache: Path) -> str:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache),
+           "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+@pytest.mark.slow
+def test_the_second_process_leaves_the_controllers_kernels_in_the_cache(tmp_path):
+    """On an empty cache the second process starts and finishes; a new process then loads every controller
+    kernel and the results' kernel from the cache (hits, no misses) without compiling one."""
+    cache = tmp_path / "numba"
+    out = _python("""
+        from uvms_pin.ahead import compile_ahead, kernels_cached
+        from uvms_pin.config import paper_spec
+        a = compile_ahead(paper_spec()).start()
+        print("started", a.started, "finished", a.wait())
+    """, cache)
+    assert "started True finished True" in out
+    out = _python("""
+        from uvms_pin.ahead import compile_controller_kernels, kernels_cached
+        from uvms_pin.config import paper_spec
+        from uvms_pin.control import kernels as C
+        from uvms_pin.plant import kernels as K
+        print("cached", kernels_cached(), "loops", compile_controller_kernels(paper_spec()))
+        for f in (C.pd_run_step, C.cascade_run_step, C.frobenius_norms, K.frame_positions):
+            s = f.stats
+            print(f.__name__, sum(s.cache_hits.values()), sum(s.cache_misses.values()))
+    """, cache)
+    assert "cached True loops 3" in out
+    for name in ("pd_run_step", "cascade_run_step", "frobenius_norms", "frame_positions"):
+        assert f"{name} 1 0" in out, out
+
+
+def test_a_filled_cache_starts_no_second_process():
+    kernels_cached()                                   # the probe is compiled (or loaded) in this process now
+    assert kernels_cached()
+    with compile_ahead(paper_spec()) as a:
+        assert not a.started
+    assert a.wait() is False                           # nothing ran
+
+
+def test_a_failing_second_process_is_logged_and_the_run_goes_on(monkeypatch, caplog):
+    monkeypatch.setattr(ahead, "kernels_cached", lambda: False)
+    broken = types.SimpleNamespace(simulation=paper_spec().simulation)     # pickles, but is no RunSpec
+    a = compile_ahead(broken).start()
+    assert a.started
+    with caplog.at_level(logging.WARNING, logger="uvms_pin.ahead"):
+        assert a.wait() is False
+    assert "exited with 1" in caplog.text and "compile where they are needed" in caplog.text
+
+
+def test_an_exception_in_the_block_stops_the_second_process(monkeypatch):
+    monkeypatch.setattr(ahead, "kernels_cached", lambda: False)
+    with pytest.raises(KeyboardInterrupt):
+        with compile_ahead(paper_spec()) as a:
+            proc = a._proc
+            raise KeyboardInterrupt
+    assert proc.poll() is not None and a._proc is None
+
+
+def test_a_second_process_past_its_timeout_is_stopped(monkeypatch, caplog):
+    monkeypatch.setattr(ahead, "kernels_cached", lambda: False)
+    a = compile_ahead(paper_spec(), timeout=0.01).start()
+    proc = a._proc
+    with caplog.at_level(logging.WARNING, logger="uvms_pin.ahead"):
+        assert a.wait() is False
+    assert proc.poll() is not None and "was stopped" in caplog.text
