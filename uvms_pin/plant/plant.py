@@ -518,8 +518,10 @@ class Plant:
             Bv, tau_v = self._vehicle_kernel
             out, status = K.xdot_vehicle(x, u[:self._n_arm_u], veh.kernel_input(u[self._n_arm_u:]), Mu, nle, d,
                                          self._F, self._IC, uc, Bv, tau_v, nq + nv + self._n_arm_z, data.workspace)
-        else:
-            out, status = K.xdot(x, u, Mu, nle, d, self._F, self._IC, uc, data.workspace, self._sw)
+        else:                        # K.xdot's kernel, called directly (a Python call less)
+            out = np.empty(self.ndx)
+            sw = self._sw
+            status = K.xdot_into(x, u, Mu, nle, d, self._F, self._IC, uc, data.workspace, 0, out, 0, sw[0], sw[1])
         if status:
             raise StateError(f"t = {t:.6g} s: {K.STATUS_TEXT[status]}; x = {x}, u = {u}")
         return out
