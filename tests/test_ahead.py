@@ -89,3 +89,23 @@ def test_a_second_process_past_its_timeout_is_stopped(monkeypatch, caplog):
     with caplog.at_level(logging.WARNING, logger="uvms_pin.ahead"):
         assert a.wait() is False
     assert proc.poll() is not None and "was stopped" in caplog.text
+
+
+def test_the_second_process_imports_the_same_uvms_pin_as_this_one(tmp_path):
+    """A script that finds uvms_pin through its own ``sys.path`` (not installed, no PYTHONPATH, another working
+    folder): the second process gets this process's import path and does its work."""
+    script = tmp_path / "script.py"
+    script.write_text(textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT)!r})
+        import uvms_pin.ahead as ahead
+        from uvms_pin.config import paper_spec
+        ahead.kernels_cached = lambda: False
+        a = ahead.compile_ahead(paper_spec()).start()
+        print("started", a.started, "finished", a.wait())
+    """))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "started True finished True" in done.stdout, done.stderr[-2000:]

@@ -117,10 +117,12 @@ class CompileAhead:
         if self._proc is not None or kernels_cached():
             return self
         self._log = tempfile.TemporaryFile()
+        env = os.environ.copy()                   # the same numba cache, and this process's import path:
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)     # the same uvms_pin, the same kernels
         try:
             self._proc = subprocess.Popen([sys.executable, "-c", "from uvms_pin.ahead import _main; _main()"],
                                           stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log,
-                                          env=os.environ.copy())
+                                          env=env)
             self._proc.stdin.write(pickle.dumps(self.spec))
             self._proc.stdin.close()
         except OSError as exc:                    # no second process: the run compiles everything itself
