@@ -109,3 +109,17 @@ def test_the_second_process_imports_the_same_uvms_pin_as_this_one(tmp_path):
                           timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "started True finished True" in done.stdout, done.stderr[-2000:]
+
+
+def test_a_plant_from_the_cache_stops_the_second_process_instead_of_waiting(monkeypatch):
+    """When the plant's stage kernel comes from the cache (here: this process has it), waiting for the second
+    process could only be slower than compiling the rest here: leaving the block stops it."""
+    from uvms_pin.paper import paper_plant
+
+    plant = paper_plant()
+    ahead.compile_ahead(paper_spec()).compile_plant(plant)          # this process has the stage kernel now
+    monkeypatch.setattr(ahead, "kernels_cached", lambda: False)
+    with compile_ahead(paper_spec()) as a:
+        proc = a._proc
+        assert a.compile_plant(plant) is False
+    assert proc.poll() is not None and a._proc is None

@@ -11,8 +11,10 @@ the two halves take the time of the longer one::
         plant = build_plant(spec)
         ahead.compile_plant(plant)         # this process: the plant's stepper, meanwhile
 
-On leaving the block this process waits for the second one; the runs that follow load every kernel from the
-cache. Nothing here changes a result: the second process only writes numba's cache, and a kernel it did not
+On leaving the block this process waits for the second one, and the runs that follow load every kernel from
+the cache. When the plant's kernels came from the cache (an upgrade changed only the controllers', say), it
+stops the second process instead, and compiles what that had not finished itself: never later than without
+it. Nothing here changes a result: the second process only writes numba's cache, and a kernel it did not
 finish (it failed, was stopped, or the cache cannot be written) is compiled by the run that needs it, as
 without it. ``uvms-pin warmup`` fills the cache once for all later sessions.
 """
@@ -111,6 +113,7 @@ class CompileAhead:
         self.started = False
         self._proc = None
         self._log = None
+        self._plant_compiled = None
 
     def start(self) -> "CompileAhead":
         """Start the second process, unless the cache already has the kernels (:func:`kernels_cached`)."""
@@ -132,16 +135,27 @@ class CompileAhead:
         self.started = True
         return self
 
-    def compile_plant(self, plant, integrator: str | None = None) -> None:
+    def compile_plant(self, plant, integrator: str | None = None) -> bool:
         """Compile (or load) ``plant``'s stepper kernels in this process: a one-step stepper is built for the
-        integrator (default: the spec's)."""
+        integrator (default: the spec's).
+
+        Returns True if a stage kernel was compiled now. False: it came from the cache, so the rest will
+        too, or little is left to compile; leaving the block then stops the second process instead of
+        waiting for it (this process compiles what it had not finished, no later than without it)."""
         import pinocchio as pin
 
+        from .plant import kernels as K
         from .plant.stepper import compiled_stepper
 
+        def compiled():
+            return sum(sum(k.stats.cache_misses.values()) for k in (K.rk4_stage, K.rk4_stage_vehicle, K.euler_stage)
+                       if hasattr(k, "stats"))
+
         integrator = self.spec.simulation.integrator if integrator is None else integrator
-        x0 = plant.state(pin.neutral(plant.model))
-        compiled_stepper(plant, integrator, x0, 1, np.full(plant.layout.nx, np.inf))
+        before = compiled()
+        compiled_stepper(plant, integrator, plant.state(pin.neutral(plant.model)), 1, np.full(plant.layout.nx, np.inf))
+        self._plant_compiled = compiled() > before
+        return self._plant_compiled
 
     def wait(self) -> bool:
         """Wait for the second process; True if it finished its work (False: none ran, it failed, or it was
@@ -181,7 +195,7 @@ class CompileAhead:
         return self.start()
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is not None:
+        if exc_type is not None or self._plant_compiled is False:
             self.stop()
         else:
             self.wait()
