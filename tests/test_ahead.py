@@ -123,3 +123,38 @@ def test_a_plant_from_the_cache_stops_the_second_process_instead_of_waiting(monk
         proc = a._proc
         assert a.compile_plant(plant) is False
     assert proc.poll() is not None and a._proc is None
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return any(line.startswith("State:") and "Z" in line.split()[1] for line in f)
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_second_process_ends_with_the_first_however_that_ends(tmp_path):
+    """The first process is killed (SIGKILL) while the second one compiles: the second one ends too."""
+    import time
+
+    script = tmp_path / "script.py"
+    script.write_text(textwrap.dedent(f"""
+        import os, signal, sys, time
+        sys.path.insert(0, {str(ROOT)!r})
+        import uvms_pin.ahead as ahead
+        from uvms_pin.config import paper_spec
+        ahead.kernels_cached = lambda: False
+        a = ahead.compile_ahead(paper_spec()).start()
+        print(a._proc.pid, flush=True)
+        time.sleep(1.0)
+        os.kill(os.getpid(), signal.SIGKILL)
+    """))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    done = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == -9, done.stderr[-2000:]
+    pid = int(done.stdout.split()[0])
+    deadline = time.monotonic() + 3.0          # its work takes 5 s and more on an empty cache
+    while not _gone(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _gone(pid)

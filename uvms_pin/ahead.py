@@ -126,7 +126,7 @@ class CompileAhead:
             self._proc = subprocess.Popen([sys.executable, "-c", "from uvms_pin.ahead import _main; _main()"],
                                           stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log,
                                           env=env)
-            self._proc.stdin.write(pickle.dumps(self.spec))
+            self._proc.stdin.write(pickle.dumps((os.getpid(), self.spec)))
             self._proc.stdin.close()
         except OSError as exc:                    # no second process: the run compiles everything itself
             log.debug("compile ahead: could not start a second process (%s)", exc)
@@ -207,7 +207,11 @@ def compile_ahead(spec, *, timeout: float = 300.0) -> CompileAhead:
 
 
 def _main() -> None:
-    """The second process: read the pickled spec from stdin and compile its controllers' kernels."""
+    """The second process: read the first one's pid and the pickled spec from stdin, and compile the spec's
+    controller kernels; it ends with the first process, however that ends."""
+    from .campaign.pool import bind_to_parent
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)      # the first process stops it (Ctrl-C reaches both)
-    spec = pickle.load(sys.stdin.buffer)
+    parent, spec = pickle.load(sys.stdin.buffer)
+    bind_to_parent(parent)
     compile_controller_kernels(spec)
