@@ -44,12 +44,9 @@ def kernels_cached() -> bool:
     from .control.kernels import all_finite_values
     from .plant.kernels import compiled_entry
 
-    if getattr(all_finite_values, "compile", None) is None:
+    if getattr(all_finite_values, "compile", None) is None or all_finite_values.signatures:
         return True
-    probe = np.zeros(1)
-    if all_finite_values.signatures:
-        return True
-    compiled_entry(all_finite_values, probe)
+    compiled_entry(all_finite_values, np.zeros(1))
     return sum(all_finite_values.stats.cache_hits.values()) > 0
 
 
