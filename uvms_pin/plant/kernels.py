@@ -274,9 +274,7 @@ def kinematics_into(q, v, F, IC, S, o, ff=True):
     free flyers' switch of :func:`switches` (None: the model has none, and their code is not compiled).
     """
     n, nu, nv = IC[0], IC[5], IC[6]
-    o_axis = 4
-    o_R0 = o_axis + 3 * n
-    o_p0 = o_R0 + 9 * n
+    o_axis, o_R0, o_p0 = _layout(n, IC[1])[:3]
     o_kind, o_par, o_iq, o_iv, o_act, o_bj = _ic_offsets(n, nu)
     oR, op, oJ, oV, oA, oT = ws_offsets(IC, o)[:6]
     rj, rr, pr = oT, oT + 9, oT + 18
@@ -511,6 +509,15 @@ def _added_mass_wrench(F, a, S, ab, vr, munk, h, m):
 
 
 @njit(cache=True, error_model="numpy")
+def _in_frame(S, ck, uc, b, r):
+    """``R^T uc[b, r]`` (3 floats): a world vector of the current buffer in the frame whose rotation ``R``
+    is at ``S[ck:ck+9]`` (row-major)."""
+    x, y, z = uc[b, r, 0], uc[b, r, 1], uc[b, r, 2]
+    return (S[ck] * x + S[ck + 3] * y + S[ck + 6] * z, S[ck + 1] * x + S[ck + 4] * y + S[ck + 7] * z,
+            S[ck + 2] * x + S[ck + 5] * y + S[ck + 8] * z)
+
+
+@njit(cache=True, error_model="numpy")
 def _put_wrench(S, w, f0, f1, f2, r0, r1, r2):
     """``S[w:w+6] = (f, r x f)``: the wrench of a force f applied at the point r."""
     S[w], S[w + 1], S[w + 2] = f0, f1, f2
@@ -558,12 +565,8 @@ def hydro_into(q, v, F, IC, uc, S, o, hull=True, ff=True):
         ul0 = ul1 = ul2 = ud0 = ud1 = ud2 = 0.0
         if current:
             rc, rd, bc = (N, N + 1, b) if per_point else (0, 1, 0)
-            ul0 = S[ck] * uc[bc, rc, 0] + S[ck + 3] * uc[bc, rc, 1] + S[ck + 6] * uc[bc, rc, 2]
-            ul1 = S[ck + 1] * uc[bc, rc, 0] + S[ck + 4] * uc[bc, rc, 1] + S[ck + 7] * uc[bc, rc, 2]
-            ul2 = S[ck + 2] * uc[bc, rc, 0] + S[ck + 5] * uc[bc, rc, 1] + S[ck + 8] * uc[bc, rc, 2]
-            ud0 = S[ck] * uc[bc, rd, 0] + S[ck + 3] * uc[bc, rd, 1] + S[ck + 6] * uc[bc, rd, 2]
-            ud1 = S[ck + 1] * uc[bc, rd, 0] + S[ck + 4] * uc[bc, rd, 1] + S[ck + 7] * uc[bc, rd, 2]
-            ud2 = S[ck + 2] * uc[bc, rd, 0] + S[ck + 5] * uc[bc, rd, 1] + S[ck + 8] * uc[bc, rd, 2]
+            ul0, ul1, ul2 = _in_frame(S, ck, uc, bc, rc)
+            ud0, ud1, ud2 = _in_frame(S, ck, uc, bc, rd)
         # ---- added mass: M_A += J^T A J ; h_A += J^T (A a_r + v_r x* (A v_r))   (2.1d)
         if flags & FLAG_ADDED_MASS:
             a = o_A + 36 * b
@@ -601,9 +604,7 @@ def hydro_into(q, v, F, IC, uc, S, o, hull=True, ff=True):
                 p1_ = c1 + sk * e1
                 p2_ = c2 + sk * e2
                 if per_point:
-                    us0 = S[ck] * uc[b, sidx, 0] + S[ck + 3] * uc[b, sidx, 1] + S[ck + 6] * uc[b, sidx, 2]
-                    us1 = S[ck + 1] * uc[b, sidx, 0] + S[ck + 4] * uc[b, sidx, 1] + S[ck + 7] * uc[b, sidx, 2]
-                    us2 = S[ck + 2] * uc[b, sidx, 0] + S[ck + 5] * uc[b, sidx, 1] + S[ck + 8] * uc[b, sidx, 2]
+                    us0, us1, us2 = _in_frame(S, ck, uc, b, sidx)
                 u0 = nu0 + w1 * p2_ - w2 * p1_ - us0
                 u1 = nu1 + w2 * p0_ - w0 * p2_ - us1
                 u2 = nu2 + w0 * p1_ - w1 * p0_ - us2
@@ -677,12 +678,8 @@ def _hull_into(S, o, F, IC, uc, flags, o_h):
         ul0 = ul1 = ul2 = ud0 = ud1 = ud2 = 0.0
         if uniform or per_point:       # the current at the hull's frame origin and its time derivative
             bc = 0 if uniform else nb + hb
-            ul0 = S[ck] * uc[bc, 0, 0] + S[ck + 3] * uc[bc, 0, 1] + S[ck + 6] * uc[bc, 0, 2]
-            ul1 = S[ck + 1] * uc[bc, 0, 0] + S[ck + 4] * uc[bc, 0, 1] + S[ck + 7] * uc[bc, 0, 2]
-            ul2 = S[ck + 2] * uc[bc, 0, 0] + S[ck + 5] * uc[bc, 0, 1] + S[ck + 8] * uc[bc, 0, 2]
-            ud0 = S[ck] * uc[bc, 1, 0] + S[ck + 3] * uc[bc, 1, 1] + S[ck + 6] * uc[bc, 1, 2]
-            ud1 = S[ck + 1] * uc[bc, 1, 0] + S[ck + 4] * uc[bc, 1, 1] + S[ck + 7] * uc[bc, 1, 2]
-            ud2 = S[ck + 2] * uc[bc, 1, 0] + S[ck + 5] * uc[bc, 1, 1] + S[ck + 8] * uc[bc, 1, 2]
+            ul0, ul1, ul2 = _in_frame(S, ck, uc, bc, 0)
+            ud0, ud1, ud2 = _in_frame(S, ck, uc, bc, 1)
         S[vr], S[vr + 1], S[vr + 2] = S[vk] - ul0, S[vk + 1] - ul1, S[vk + 2] - ul2
         S[vr + 3], S[vr + 4], S[vr + 5] = w0, w1, w2
         for i in range(6):
@@ -952,21 +949,29 @@ def _accept(W, nx, ob, oX, row):
     return STATUS_OK
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _stage_inputs(s, k, IC2, W):
+    """Stage ``s`` of step ``k``: its ``Delta`` written into the buffer; ``(nx, ndx, nv, offset of Delta,
+    offset of the workspace, F, uc)``."""
+    h = IC2.shape[0] - RUN_HEADER
+    nx, ndx, oF, nF, o_ws = IC2[h + HDR_NX], IC2[h + HDR_NDX], IC2[h + HDR_OF], IC2[h + HDR_NF], IC2[h + HDR_OWS]
+    n = IC2[6]
+    o_d = 2 * nx + 4 * ndx + nx
+    _stage_delta(W, o_d, n, IC2, h, 2 * k + (s + 1) // 2, k)
+    return nx, ndx, n, o_d, o_ws, W[oF:oF + nF], _current_view(W, IC2, h)
+
+
 @njit(cache=True, error_model="numpy")
 def euler_stage(k, dt, u, Mu, nle, IC2, W, hull=True, ff=True):
     """The semi-implicit Euler step ``k`` (the arithmetic of
     :func:`uvms_pin.sim.integrators.semi_implicit_euler_step`): ``v+, z+`` from ``x``, then ``q+ = q + dt v+``
     (``hull``, ``ff``: the switches of :func:`switches`)."""
     W, IC2, u, Mu, nle = unowned(W), unowned(IC2), unowned(u), unowned(Mu), unowned(nle)
-    h = IC2.shape[0] - RUN_HEADER
-    nx, ndx, oF, nF, o_ws = IC2[h + HDR_NX], IC2[h + HDR_NDX], IC2[h + HDR_OF], IC2[h + HDR_NF], IC2[h + HDR_OWS]
-    oX, n = IC2[h + HDR_OX], IC2[6]
+    nx, ndx, n, o_d, o_ws, F, uc = _stage_inputs(0, k, IC2, W)      # stage 0: Delta at t_k
+    oX = IC2[IC2.shape[0] - RUN_HEADER + HDR_OX]
     o_k = 2 * nx
     o_b = o_k + 4 * ndx
-    o_d = o_b + nx
-    _stage_delta(W, o_d, n, IC2, h, 2 * k, k)
-    status = xdot_into(W[0:nx], u, Mu, nle, W[o_d:o_d + n], W[oF:oF + nF], IC2, _current_view(W, IC2, h), W, o_ws,
-                       W, o_k, hull, ff)
+    status = xdot_into(W[0:nx], u, Mu, nle, W[o_d:o_d + n], F, IC2, uc, W, o_ws, W, o_k, hull, ff)
     if status:
         return status
     for i in range(nx):
@@ -1071,18 +1076,6 @@ def _step_state(x0, inc, IC, xs, ff):
     integrate_config(x0[:nq], inc[:nv], IC, xs, ff)
     for i in range(nq, x0.shape[0]):
         xs[i] = x0[i] + inc[i - nq + nv]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _stage_inputs(s, k, IC2, W):
-    """Stage ``s`` of step ``k``: its ``Delta`` written into the buffer; ``(nx, ndx, nv, offset of Delta,
-    offset of the workspace, F, uc)``."""
-    h = IC2.shape[0] - RUN_HEADER
-    nx, ndx, oF, nF, o_ws = IC2[h + HDR_NX], IC2[h + HDR_NDX], IC2[h + HDR_OF], IC2[h + HDR_NF], IC2[h + HDR_OWS]
-    n = IC2[6]
-    o_d = 2 * nx + 4 * ndx + nx
-    _stage_delta(W, o_d, n, IC2, h, 2 * k + (s + 1) // 2, k)
-    return nx, ndx, n, o_d, o_ws, W[oF:oF + nF], _current_view(W, IC2, h)
 
 
 @njit(cache=True, error_model="numpy")
