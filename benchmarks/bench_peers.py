@@ -1,22 +1,25 @@
 """uvms_pin beside MuJoCo on the same robots: cost per closed-loop step, in one run, interleaved.
 
     pip install -e ".[bench]"          # mujoco
-    python benchmarks/bench_peers.py [--rounds 20] [--duration 0.5] [--quick] [--no-cold]
+    python benchmarks/bench_peers.py [--rounds 20] [--duration 2.0] [--quick] [--no-cold]
 
-Each round runs every contender once over ``--duration`` simulated seconds at the scenario's
-dt (1 ms) and divides its wall time by the number of steps; the table gives the median and the
-minimum over the rounds (us per step). A uvms_pin ``simulate`` call's own set-up (binding the
-controller, the disturbance and reference tables, building the results), measured by one-step runs
-before the rounds, is subtracted from its rounds and printed apart.
+Each round runs every contender twice, over ``--duration`` simulated seconds and over a quarter of it, at
+the scenario's dt (1 ms): its cost per step is the difference of the two wall times over the difference
+of their step counts. What a run costs once, whatever its length (a ``simulate`` call's set-up: binding the
+controller, the disturbance and reference tables; a MuJoCo loop's reset), falls out of the difference and is
+printed apart (the intercept); what grows with the steps (the loop, and ``simulate`` building its Results)
+stays in. The table gives the median and the minimum over the rounds (us per step).
 
 Fixed arm (the packaged URDF of the paper, MuJoCo's own URDF import):
 - MuJoCo Euler / RK4 (mjINT_RK4) stepped by a Python PD loop (``qfrc_applied`` from a numpy PD law),
   and ``mujoco.rollout`` (RK4 in C, the forces of the PD loop replayed open loop);
 - uvms_pin's rigid loop: no water, direct torque, PD, RK4 (``simulate``);
 - uvms_pin's full loop per controller: examples/scenarios/paper.toml (water, DC motors, PD / NN / NN-NFTSM);
+  for NN-NFTSM also its loop alone (``simulate``'s own timer around the loop, ``Results.meta["wall_time"]``);
 - the stepper alone: the run's four compiled RK4 stages with their Pinocchio calls, replayed with the inputs
-  the NN-NFTSM run applied (the same states to the bit); the full loop's cost beyond it is the controller and
-  the loop, printed as a ratio to it (the derivatives the loop uses);
+  the NN-NFTSM run applied (the same states to the bit); what the loop costs beyond it is the controller and
+  the loop, printed as a ratio to it (the derivatives the loop uses), and so is what the whole ``simulate``
+  call costs beyond it (the loop and the Results it builds);
 - the Pinocchio floor: 4 x (crba + nonLinearEffects) per step, and 4 calls of the public
   ``Plant.derivative`` per step.
 Floating UVMS (examples/scenarios/uvms_rexrov.toml: RexROV-class vehicle + the arm, station keeping +
@@ -54,28 +57,32 @@ NOTE = "MuJoCo: no water, no motors (the rigid body driven by joint forces); con
 STEPPER = "stepper alone: 4 compiled stages (replay)"
 
 
-def per_step(fn, steps: int, setup: float = 0.0) -> float:
-    """Wall time of ``fn()`` per step (us), less ``setup`` seconds (a run's own set-up, measured apart);
-    a ``fn`` that returns a float gives its own timed seconds."""
+LOOP = " (its loop alone)"
+
+
+def timed(fn) -> tuple[float, float | None]:
+    """Wall seconds of ``fn()`` (a ``fn`` that returns a float gives its own timed seconds) and, for a
+    :class:`SimRun`, the seconds of ``simulate``'s loop in that call (else None)."""
     t0 = time.perf_counter()
     spent = fn()
     wall = spent if isinstance(spent, float) else time.perf_counter() - t0
-    return (wall - setup) / steps * 1e6
+    return wall, getattr(fn, "loop", None)
 
 
 class SimRun:
-    """A ``simulate`` call of one contender; ``setup`` (s) is the median wall time of a one-step run of the same
-    plant, controller and reference (binding, tables, the results), subtracted from each round's figure so that
-    the table gives the cost of a step; the set-up is printed apart."""
+    """A ``simulate`` call of one contender; with ``loop=True`` it keeps the seconds its loop took
+    (``Results.meta["wall_time"]``, ``simulate``'s own timer around the loop) in ``loop``."""
 
-    def __init__(self, plant, ctrl, ref, kw):
+    def __init__(self, plant, ctrl, ref, kw, loop: bool = False):
         self.call = lambda: up.simulate(plant, ctrl, ref, **kw)
-        one = {**kw, "duration": kw["dt"]}
-        up.simulate(plant, ctrl, ref, **kw)                    # compile / warm
-        self.setup = statistics.median(per_step(lambda: up.simulate(plant, ctrl, ref, **one), 1) for _ in range(7)) / 1e6
+        self.call()                                            # compile / warm
+        self.keep = loop
+        self.loop = None
 
     def __call__(self):
-        return self.call()
+        res = self.call()
+        if self.keep:
+            self.loop = res.meta["wall_time"]
 
 
 # ---------------------------------------------------------------------------------------------- MuJoCo
@@ -152,12 +159,14 @@ def stepper_replay(plant, ctrl, ref, kw):
     args = made[0]
     U, dt, steps = np.ascontiguousarray(res.u), kw["dt"], len(res.t) - 1
 
+    rows = list(U)                          # row views made once: the loop hands the stepper one array too
+
     def replay():
         fast = factory(*args)
         t0 = time.perf_counter()
         step = fast.step
         for k in range(steps):
-            step(k, dt, U[k])
+            step(k, dt, rows[k])
         spent = time.perf_counter() - t0
         replay.X = fast.X
         return spent
@@ -211,8 +220,7 @@ def arm_contenders(duration: float) -> tuple[dict, dict, int]:
     ctrl_rigid = up.PDController(Kp=300.0, Kd=300.0)
     c = {"uvms_pin rigid: dry, torque, PD": SimRun(rigid, ctrl_rigid, ref, {"duration": duration, "dt": dt})}
     for label, ctrl in built.controllers.items():
-        c[f"uvms_pin full loop: {label}"] = SimRun(built.plant, ctrl, ref, kw)
-    setup = c["uvms_pin full loop: NN-NFTSM"].setup * 1e3
+        c[f"uvms_pin full loop: {label}"] = SimRun(built.plant, ctrl, ref, kw, loop=label == "NN-NFTSM")
     res = up.simulate(built.plant, built.controllers["NN-NFTSM"], ref, **kw)
     extra = {STEPPER: stepper_replay(built.plant, built.controllers["NN-NFTSM"], ref, kw),
              **floor_and_derivatives(built.plant, res)}
@@ -221,9 +229,7 @@ def arm_contenders(duration: float) -> tuple[dict, dict, int]:
                            lambda k, q: (Qd[k] - q, Vd[k]), gains, np.zeros(3), steps)
     dM, dB = check_same_dynamics(arm_from_urdf(up.default_urdf_path(), dt), arm.model)
     info = {"title": f"Fixed 3-link arm (packaged URDF), RK4 unless named, dt = {dt * 1e3:g} ms, {duration:g} s runs",
-            "check": f"MuJoCo's URDF import vs Pinocchio: |dM| <= {dM:.1e}, |d bias| <= {dB:.1e}; uvms_pin's "
-                     f"figures are per step, without the set-up of its simulate() call ({setup:.2f} ms a run, "
-                     "measured by one-step runs)",
+            "check": f"MuJoCo's URDF import vs Pinocchio: |dM| <= {dM:.1e}, |d bias| <= {dB:.1e}",
             "base": "MuJoCo RK4 + Python PD", "loop": "uvms_pin full loop: NN-NFTSM"}
     return {**mj, **c, **extra}, info, steps
 
@@ -235,8 +241,7 @@ def uvms_contenders(duration: float) -> tuple[dict, dict, int]:
     dt = kw["dt"]
     steps = int(round(duration / dt))
     plant, ref = built.plant, built.reference
-    c = {"uvms_pin UVMS: station keeping + NN-NFTSM": SimRun(plant, built.controllers["NN-NFTSM"], ref, kw)}
-    setup = c["uvms_pin UVMS: station keeping + NN-NFTSM"].setup * 1e3
+    c = {"uvms_pin UVMS: station keeping + NN-NFTSM": SimRun(plant, built.controllers["NN-NFTSM"], ref, kw, loop=True)}
     res = up.simulate(plant, built.controllers["NN-NFTSM"], ref, **kw)
     extra = {STEPPER: stepper_replay(plant, built.controllers["NN-NFTSM"], ref, kw), **floor_and_derivatives(plant, res)}
     model = plant.robot.model
@@ -261,21 +266,34 @@ def uvms_contenders(duration: float) -> tuple[dict, dict, int]:
     info = {"title": f"Floating UVMS (RexROV-class vehicle + arm, nv = {model.nv}), RK4/RKMK4, dt = {dt * 1e3:g} ms, "
                      f"{duration:g} s runs",
             "check": f"MuJoCo free joint + arm (MJCF from Pinocchio's inertias) vs Pinocchio: |dM| <= {dM:.1e}, "
-                     f"|d gravity| <= {dB:.1e}; uvms_pin's figure without its set-up ({setup:.2f} ms a run)",
+                     f"|d gravity| <= {dB:.1e}",
             "base": "MuJoCo RK4 + Python PD", "loop": "uvms_pin UVMS: station keeping + NN-NFTSM"}
     return {**mj, **c, **extra}, info, steps
 
 
 # ---------------------------------------------------------------------------------------------- rounds
-def interleaved(contenders: dict, steps: int, rounds: int) -> dict:
-    """``{name: [us per step, one per round]}``; each round runs every contender once, in a rotated order."""
-    times = {name: [] for name in contenders}
-    names = list(contenders)
+def interleaved(long: dict, short: dict, n_long: int, n_short: int, rounds: int) -> tuple[dict, dict]:
+    """``({name: [us per step, one per round]}, {name: [ms a run, one per round]})``.
+
+    Each round runs every contender once in a rotated order, each time its long run then its short one
+    (the short run after the long: a run's cold start, if any, counts against its steps, never for them).
+    The cost per step is ``(T_long - T_short) / (n_long - n_short)``; what a run costs once is the
+    intercept ``T_short - n_short * per step``. A :class:`SimRun` with ``loop`` also gives the row
+    ``name + LOOP`` from the seconds of its loop alone.
+    """
+    times, fixed = {}, {}
+    names = list(long)
+    dn = n_long - n_short
     for r in range(rounds):
         for name in names[r % len(names):] + names[:r % len(names)]:
-            fn = contenders[name]
-            times[name].append(per_step(fn, steps, getattr(fn, "setup", 0.0)))
-    return times
+            (a, la), (b, lb) = timed(long[name]), timed(short[name])
+            step = (a - b) / dn
+            times.setdefault(name, []).append(step * 1e6)
+            fixed.setdefault(name, []).append((b - n_short * step) * 1e3)
+            if la is not None:
+                times.setdefault(name + LOOP, []).append((la - lb) / dn * 1e6)
+    order = [k for name in names for k in (name, name + LOOP) if k in times]
+    return {k: times[k] for k in order}, fixed
 
 
 def paired(times: dict, name: str, base: str) -> float:
@@ -283,20 +301,24 @@ def paired(times: dict, name: str, base: str) -> float:
     return statistics.median(a / b for a, b in zip(times[name], times[base]))
 
 
-def print_table(times: dict, info: dict, rounds: int) -> None:
+def print_table(measured: tuple[dict, dict], info: dict, rounds: int, durations: tuple[float, float]) -> None:
+    times, fixed = measured
     base = info["base"]
-    print(f"\n{info['title']}; median and minimum of {rounds} interleaved rounds")
+    print(f"\n{info['title']}; median and minimum of {rounds} interleaved rounds, per step of a "
+          f"{durations[0]:g} s run beyond a {durations[1]:g} s one")
     print(f"  {info['check']}")
     print(f"  {NOTE}")
-    print(f"  {'':<44} {'median us':>10} {'min us':>8}   x {base} (median of the rounds' ratios; min / min)")
+    print(f"  {'':<58} {'median us':>10} {'min us':>8}   x {base} (median of the rounds' ratios; min / min)")
     for k, v in times.items():
-        print(f"  {k:<44} {statistics.median(v):10.2f} {min(v):8.2f}   {paired(times, k, base):6.2f}; "
+        print(f"  {k:<58} {statistics.median(v):10.2f} {min(v):8.2f}   {paired(times, k, base):6.2f}; "
               f"{min(v) / min(times[base]):6.2f}")
     loop, floor = info["loop"], "Pinocchio floor 4 x (crba + nle)"
-    r4 = paired(times, loop, STEPPER)
+    r_call, r_loop = paired(times, loop, STEPPER), paired(times, loop + LOOP, STEPPER)
     print(f"  {loop}: {paired(times, loop, base):.2f} x {base}, {paired(times, loop, floor):.1f} x the Pinocchio "
-          f"floor, {r4:.2f} x the stepper's four stages (the controller and the loop: {r4 - 1:.2f} x the four "
-          "derivatives the loop uses)")
+          f"floor; a simulate() call's set-up (what it costs once, the intercept) {statistics.median(fixed[loop]):.2f} "
+          "ms")
+    print(f"  the controller and the loop: {r_loop - 1:.2f} x the four derivatives the loop uses (its loop alone "
+          f"{r_loop:.2f} x the stepper's four stages); with the Results that simulate() builds: {r_call - 1:.2f} x")
 
 
 def cold_start(seconds: float) -> tuple[float, float]:
@@ -316,7 +338,8 @@ def cold_start(seconds: float) -> tuple[float, float]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=20, help="interleaved rounds (default 20)")
-    ap.add_argument("--duration", type=float, default=0.5, help="simulated seconds per run (default 0.5)")
+    ap.add_argument("--duration", type=float, default=2.0,
+                    help="simulated seconds of the long run, a multiple of 4 ms (default 2.0; the short run: a quarter)")
     ap.add_argument("--quick", action="store_true", help="3 rounds of 0.1 s runs, no cold start (a smoke test)")
     ap.add_argument("--no-cold", action="store_true", help="skip the first-run (empty numba cache) measurement")
     ap.add_argument("--no-uvms", action="store_true", help="skip the floating UVMS")
@@ -331,8 +354,10 @@ def main(argv=None) -> int:
     print(f"uvms_pin {up.__version__}, pinocchio {pin.__version__}, mujoco {mujoco.__version__}, "
           f"python {sys.version.split()[0]}, {os.cpu_count()} cpus")
     for make in (arm_contenders,) + (() if args.no_uvms else (uvms_contenders,)):
-        contenders, info, steps = make(args.duration)
-        print_table(interleaved(contenders, steps, args.rounds), info, args.rounds)
+        long, info, n_long = make(args.duration)
+        short, _, n_short = make(args.duration / 4)
+        print_table(interleaved(long, short, n_long, n_short, args.rounds), info, args.rounds,
+                    (args.duration, args.duration / 4))
     if not args.no_cold:
         cold, warm = cold_start(0.05)
         print(f"\nFirst run (a subprocess: import uvms_pin, the paper's three controllers over 0.05 s): "
