@@ -158,3 +158,24 @@ def test_the_second_process_ends_with_the_first_however_that_ends(tmp_path):
     while not _gone(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _gone(pid)
+
+
+def test_the_second_process_compiles_each_scenario_it_is_given(monkeypatch):
+    """Several specs go to one second process, which compiles each one's controller kernels in order."""
+    import io
+    import pickle
+
+    from uvms_pin.campaign import pool
+    from uvms_pin.config import uvms_rexrov_spec
+
+    specs = (paper_spec(), uvms_rexrov_spec())
+    assert compile_ahead(list(specs)).specs == specs and compile_ahead(specs[0]).specs == specs[:1]
+    with pytest.raises(ValueError, match="at least one"):
+        compile_ahead([])
+    done = []
+    monkeypatch.setattr(ahead, "compile_controller_kernels", lambda spec: done.append(spec.name))
+    monkeypatch.setattr(pool, "bind_to_parent", lambda pid: done.append(pid))
+    monkeypatch.setattr(ahead.signal, "signal", lambda *a: None)
+    monkeypatch.setattr(sys, "stdin", types.SimpleNamespace(buffer=io.BytesIO(pickle.dumps((123, specs)))))
+    ahead._main()
+    assert done == [123, "paper", "uvms_rexrov"]

@@ -43,3 +43,40 @@ def test_warmup_rejects_a_step_count_below_one(capsys):
         warm_up([paper_spec()], steps=0)
     assert cli.main(["warmup", "--steps", "0"]) == 2
     assert "--steps 10" in capsys.readouterr().err
+
+
+def test_warmup_compiles_the_plants_here_and_hands_every_scenario_to_one_second_process(monkeypatch):
+    """On an empty cache: one second process gets all the scenarios, this process compiles each plant's
+    stepper (with the scenario's integrator) inside its block, and the runs come after the block."""
+    import uvms_pin.ahead as ahead
+    from uvms_pin.config import uvms_rexrov_spec
+
+    seen = []
+
+    class Recorder:
+        def __init__(self, specs):
+            seen.append(("specs", [s.name for s in specs], [s.simulation.duration for s in specs]))
+            self.started = False
+
+        def __enter__(self):
+            self.started = True
+            return self
+
+        def compile_plant(self, plant, integrator):
+            seen.append(("plant", plant.layout.nv, integrator))
+            return True
+
+        def __exit__(self, *exc):
+            seen.append(("exit",))
+
+    monkeypatch.setattr(ahead, "CompileAhead", Recorder)
+    said = []
+    specs = [paper_spec().select(["PD"]), uvms_rexrov_spec().select(["PD"])]
+    warm_up(specs, steps=2, say=said.append)
+    assert seen == [("specs", ["paper", "uvms_rexrov"], [2e-3, 2e-3]), ("plant", 3, "rk4"), ("plant", 9, "rk4"),
+                    ("exit",)]
+    assert said[0].startswith("  the controllers' kernels were compiled in a second process meanwhile")
+    assert said[1].startswith("  paper: PD (2 steps each)") and said[2].startswith("  uvms_rexrov: PD (2 steps")
+    seen.clear()
+    warm_up(specs[:1], steps=2, say=lambda s: None, ahead=False)
+    assert seen == [("specs", ["paper"], [2e-3])]           # built, never entered: no second process

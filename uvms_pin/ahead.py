@@ -92,8 +92,9 @@ class CompileAhead:
 
     Parameters
     ----------
-    spec : RunSpec
-        The scenario (pickled to the second process).
+    spec : RunSpec or sequence of RunSpec
+        The scenario, or several (pickled to the second process, which compiles their controllers' kernels
+        one scenario after the other).
     timeout : float
         Seconds :meth:`wait` waits at most; then the second process is stopped (its kernels are compiled
         where they are needed).
@@ -105,7 +106,10 @@ class CompileAhead:
     """
 
     def __init__(self, spec, *, timeout: float = 300.0):
-        self.spec = spec
+        self.specs = tuple(spec) if isinstance(spec, (list, tuple)) else (spec,)
+        if not self.specs:
+            raise ValueError("compile ahead: give at least one RunSpec")
+        self.spec = self.specs[0]
         self.timeout = float(timeout)
         self.started = False
         self._proc = None
@@ -123,7 +127,7 @@ class CompileAhead:
             self._proc = subprocess.Popen([sys.executable, "-c", "from uvms_pin.ahead import _main; _main()"],
                                           stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log,
                                           env=env)
-            self._proc.stdin.write(pickle.dumps((os.getpid(), self.spec)))
+            self._proc.stdin.write(pickle.dumps((os.getpid(), self.specs)))
             self._proc.stdin.close()
         except OSError as exc:                    # no second process: the run compiles everything itself
             log.debug("compile ahead: could not start a second process (%s)", exc)
@@ -199,16 +203,18 @@ class CompileAhead:
 
 
 def compile_ahead(spec, *, timeout: float = 300.0) -> CompileAhead:
-    """A :class:`CompileAhead` for ``spec``, to use as a context manager (it starts on entering)."""
+    """A :class:`CompileAhead` for ``spec`` (a RunSpec, or a sequence of them), to use as a context manager (it
+    starts on entering)."""
     return CompileAhead(spec, timeout=timeout)
 
 
 def _main() -> None:
-    """The second process: read the first one's pid and the pickled spec from stdin, and compile the spec's
+    """The second process: read the first one's pid and the pickled specs from stdin, and compile each spec's
     controller kernels; it ends with the first process, however that ends."""
     from .campaign.pool import bind_to_parent
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)      # the first process stops it (Ctrl-C reaches both)
-    parent, spec = pickle.load(sys.stdin.buffer)
+    parent, specs = pickle.load(sys.stdin.buffer)
     bind_to_parent(parent)
-    compile_controller_kernels(spec)
+    for spec in specs:
+        compile_controller_kernels(spec)

@@ -10,12 +10,15 @@ written to numba's cache the first time they run: next to the installed package
 (``__pycache__``), or in ``NUMBA_CACHE_DIR`` when that is set. Until then the first run
 of a session spends most of its time compiling. ``warmup`` runs each controller of
 each scenario for a few steps, then lists every kernel that ran, whether it was
-compiled now or loaded from the cache, and the time taken. Run it once after
-installing or upgrading uvms_pin; it changes no result.
+compiled now or loaded from the cache, and the time taken. On an empty cache a
+second process compiles the controllers' kernels while this one compiles the
+plants' (:mod:`uvms_pin.ahead`), so the two halves take the time of the longer
+one. Run it once after installing or upgrading uvms_pin; it changes no result.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -56,11 +59,15 @@ def compiled_kernels() -> dict:
     return dict(sorted(out.items()))
 
 
-def warm_up(specs, steps: int = 10, say=print) -> dict:
+def warm_up(specs, steps: int = 10, say=print, ahead: bool = True) -> dict:
     """Run every controller of each :class:`~uvms_pin.config.RunSpec` for ``steps`` steps.
 
-    Returns :func:`compiled_kernels`, and in ``say`` the seconds numba spent compiling each kernel
-    (a caller's time includes its callees').
+    On an empty numba cache (and with ``ahead``) a second process compiles every scenario's controller
+    kernels while this one builds the plants and compiles their stepper kernels
+    (:class:`~uvms_pin.ahead.CompileAhead`); the runs then load the controllers' kernels from the cache.
+
+    Returns :func:`compiled_kernels`, and in ``say`` the seconds numba spent compiling each kernel in this
+    process (a caller's time includes its callees').
 
     Parameters
     ----------
@@ -69,24 +76,41 @@ def warm_up(specs, steps: int = 10, say=print) -> dict:
         Steps per controller, >= 1.
     say : callable(str)
         Where the progress lines go (one per scenario).
+    ahead : bool
+        Compile the controllers' kernels in a second process when the cache lacks them (default True).
     """
     from numba.core import event
 
     from .. import config
+    from ..ahead import CompileAhead
     from ..errors import ParameterError
     from ..sim.simulate import simulate
 
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
         raise ParameterError(f"steps = {steps!r}: give a whole number of steps >= 1 (e.g. --steps 10)")
+    specs = [replace(spec, simulation=replace(spec.simulation, duration=steps * spec.simulation.dt))
+             for spec in specs]
+    if not specs:
+        return compiled_kernels()
     with event.install_recorder("numba:compile") as recorder:       # numba's own compile events
-        for spec in specs:
+        built, plant_seconds = [], []
+        second = CompileAhead(specs)
+        with second if ahead else contextlib.nullcontext():
+            for spec in specs:                  # the plants' kernels here, the controllers' in the second process
+                t0 = time.perf_counter()
+                built.append(config.build(spec))
+                if ahead:
+                    second.compile_plant(built[-1].plant, spec.simulation.integrator)
+                plant_seconds.append(time.perf_counter() - t0)
+        if second.started:
+            say(f"  the controllers' kernels were compiled in a second process meanwhile "
+                f"({sum(plant_seconds):.2f} s for the plants here)")
+        for spec, b, t_plant in zip(specs, built, plant_seconds):
             t0 = time.perf_counter()
-            spec = replace(spec, simulation=replace(spec.simulation, duration=steps * spec.simulation.dt))
-            built = config.build(spec)
-            for ctrl in built.controllers.values():
-                simulate(built.plant, ctrl, built.reference, **built.simulate_kwargs)
-            say(f"  {spec.name}: {', '.join(built.controllers)} ({steps} steps each) "
-                f"{time.perf_counter() - t0:6.2f} s")
+            for ctrl in b.controllers.values():
+                simulate(b.plant, ctrl, b.reference, **b.simulate_kwargs)
+            say(f"  {spec.name}: {', '.join(b.controllers)} ({steps} steps each) "
+                f"{t_plant + time.perf_counter() - t0:6.2f} s")
     for name, sec in sorted(_compile_seconds(recorder.buffer).items(), key=lambda kv: -kv[1]):
         if sec >= 0.05:
             say(f"  compiling {name}: {sec:.1f} s")
@@ -122,7 +146,8 @@ def command(args) -> int:
     kernels = warm_up(specs, args.steps)
     new = sum(n for n, _ in kernels.values())
     cached = sum(h for _, h in kernels.values())
-    print(f"{len(kernels)} kernels ({new} compiled now, {cached} loaded from the cache):")
+    print(f"{len(kernels)} kernels ({new} compiled in this process, {cached} loaded from the cache, where a "
+          "second process compiles the controllers' kernels when it lacks them):")
     for name, (n, h) in kernels.items():
         print(f"  {name:<58} {'compiled' if n else 'cached'}")
     print(f"done in {time.perf_counter() - t0:.1f} s; the next runs start without compiling")
