@@ -109,7 +109,6 @@ class CompileAhead:
         self.specs = tuple(spec) if isinstance(spec, (list, tuple)) else (spec,)
         if not self.specs:
             raise ValueError("compile ahead: give at least one RunSpec")
-        self.spec = self.specs[0]
         self.timeout = float(timeout)
         self.started = False
         self._proc = None
@@ -138,7 +137,7 @@ class CompileAhead:
 
     def compile_plant(self, plant, integrator: str | None = None) -> bool:
         """Compile (or load) ``plant``'s stepper kernels in this process: a one-step stepper is built for the
-        integrator (default: the spec's).
+        integrator (default: the first spec's).
 
         Returns True if a stage kernel was compiled now. False: it came from the cache, so the rest will
         too, or little is left to compile; leaving the block then stops the second process instead of
@@ -152,7 +151,7 @@ class CompileAhead:
             return sum(sum(k.stats.cache_misses.values()) for k in (K.rk4_stage, K.rk4_stage_vehicle, K.euler_stage)
                        if hasattr(k, "stats"))
 
-        integrator = self.spec.simulation.integrator if integrator is None else integrator
+        integrator = self.specs[0].simulation.integrator if integrator is None else integrator
         before = compiled()
         compiled_stepper(plant, integrator, plant.state(pin.neutral(plant.model)), 1, np.full(plant.layout.nx, np.inf))
         self._plant_compiled = compiled() > before

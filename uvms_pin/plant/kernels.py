@@ -508,13 +508,18 @@ def _added_mass_wrench(F, a, S, ab, vr, munk, h, m):
         S[h + 5] += rw0 * m4 - rw1 * m3 + r0 * m1 - r1 * m0
 
 
-@njit(cache=True, error_model="numpy")
-def _in_frame(S, ck, uc, b, r):
-    """``R^T uc[b, r]`` (3 floats): a world vector of the current buffer in the frame whose rotation ``R``
-    is at ``S[ck:ck+9]`` (row-major)."""
-    x, y, z = uc[b, r, 0], uc[b, r, 1], uc[b, r, 2]
+@njit(cache=True, inline="always", error_model="numpy")
+def _rt(S, ck, x, y, z):
+    """``R^T (x, y, z)`` (3 floats): a world vector in the frame whose rotation ``R`` is at ``S[ck:ck+9]``
+    (row-major)."""
     return (S[ck] * x + S[ck + 3] * y + S[ck + 6] * z, S[ck + 1] * x + S[ck + 4] * y + S[ck + 7] * z,
             S[ck + 2] * x + S[ck + 5] * y + S[ck + 8] * z)
+
+
+@njit(cache=True, error_model="numpy")
+def _in_frame(S, ck, uc, b, r):
+    """``R^T uc[b, r]`` (3 floats): a world vector of the current buffer in the frame at ``S[ck:]`` (:func:`_rt`)."""
+    return _rt(S, ck, uc[b, r, 0], uc[b, r, 1], uc[b, r, 2])
 
 
 @njit(cache=True, error_model="numpy")
@@ -583,9 +588,8 @@ def hydro_into(q, v, F, IC, uc, S, o, hull=True, ff=True):
             _add_JT_w(S, oJ, n, k, h, ohA, nc, eye)
         # ---- buoyancy: f = R^T (-rho V g) at c
         if flags & FLAG_BUOYANCY:
-            fb0 = -rho * Vol * (S[ck] * g0 + S[ck + 3] * g1 + S[ck + 6] * g2)
-            fb1 = -rho * Vol * (S[ck + 1] * g0 + S[ck + 4] * g1 + S[ck + 7] * g2)
-            fb2 = -rho * Vol * (S[ck + 2] * g0 + S[ck + 5] * g1 + S[ck + 8] * g2)
+            t0, t1, t2 = _rt(S, ck, g0, g1, g2)
+            fb0, fb1, fb2 = -rho * Vol * t0, -rho * Vol * t1, -rho * Vol * t2
             _put_wrench(S, w, fb0, fb1, fb2, c0, c1, c2)
             _add_JT_w(S, oJ, n, k, w, oGB, nc, eye)
         # ---- Froude-Krylov: the pressure gradient of an accelerating flow, rho V R^T du_c/dt at c   (2.1h)
@@ -701,9 +705,8 @@ def _hull_into(S, o, F, IC, uc, flags, o_h):
         if flags & FLAG_BUOYANCY:        # f_B = R^T (B up) at r_B, up = -g / |g|
             gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
             if gn > 0.0:
-                fb0 = -B * (S[ck] * g0 + S[ck + 3] * g1 + S[ck + 6] * g2) / gn
-                fb1 = -B * (S[ck + 1] * g0 + S[ck + 4] * g1 + S[ck + 7] * g2) / gn
-                fb2 = -B * (S[ck + 2] * g0 + S[ck + 5] * g1 + S[ck + 8] * g2) / gn
+                t0, t1, t2 = _rt(S, ck, g0, g1, g2)
+                fb0, fb1, fb2 = -B * t0 / gn, -B * t1 / gn, -B * t2 / gn
                 _put_wrench(S, w, fb0, fb1, fb2, rB0, rB1, rB2)
                 _add_JT_w(S, oJ, n, k, w, oGB, nc, eye)
         if (flags & FLAG_FROUDE_KRYLOV) and (uniform or per_point):
